@@ -7,6 +7,7 @@ import numpy as np
 
 from pfcpy.engine import state as S
 from pfcpy.engine.bonds import empty_bonds
+from pfcpy.engine.kernels import neighbours as nb
 from pfcpy.engine.kernels.layout import MODEL_HERTZ, BallArrays, PairArrays, WallArrays, WallContacts
 from pfcpy.engine.kernels.laws_nonlinear import BondArrays
 
@@ -183,8 +184,10 @@ def import_state(model, data: dict) -> None:
     st = S.EngineState()
     for key, cls in _BUNDLES:
         if key == "D" and "D.ids" not in data:      # saved before bonds existed
-            st.D = empty_bonds(len(st.P.nbr))
+            st.D = empty_bonds(0)
             continue
+        if key == "P" and "P.span" not in data:     # saved before the one-pass pair kernel
+            data = dict(data, **{"P.span": nb.pair_span(data["P.ptr"], data["P.nbr"])})
         setattr(st, key, cls(*[np.ascontiguousarray(data[f"{key}.{name}"]) for name in cls._fields]))
     for name in _ARRAYS:
         setattr(st, name, np.array(data[name]))

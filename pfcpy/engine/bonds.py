@@ -42,7 +42,7 @@ PROPERTY_FIELDS = {"n_bond": "cb_n", "s_bond": "cb_s", "pb_kn": "pb_kn", "pb_ks"
 
 def empty_bonds(npair: int = 0) -> BondArrays:
     fields = {name: np.full((0,) + shape, default, dtype) for name, (dtype, shape, default) in _PER_BOND.items()}
-    return BondArrays(**fields, of_pair=np.full(npair, -1, np.int64), pmom=np.zeros((npair, 3)))
+    return BondArrays(**fields, of_pair=np.full(npair, -1, np.int64))
 
 
 def bonds_of(model) -> BondArrays:
@@ -121,7 +121,7 @@ def install(model, mask: np.ndarray, values: dict) -> int:
     if parallel:
         fields["pb_on"][rows] = 1
         fields["pb_broken"][rows] = 0
-    st.D = BondArrays(**fields, of_pair=np.full(0, -1, np.int64), pmom=np.zeros((0, 3)))
+    st.D = BondArrays(**fields, of_pair=np.full(0, -1, np.int64))
     st.dirty = True
     return len(rows)
 
@@ -137,7 +137,7 @@ def attach(st) -> None:
     P.model[:] = np.where(hertz[owner] | hertz[P.nbr], MODEL_HERTZ, MODEL_LINEAR)
     D = getattr(st, "D", None)
     if D is None:
-        st.D = empty_bonds(len(P.nbr))
+        st.D = empty_bonds(0)          # no bonds: the force pass never looks a pair up
         return
     n = len(st.ids)
     order = np.argsort(st.ids, kind="stable")
@@ -162,7 +162,7 @@ def attach(st) -> None:
         hit = lost & (on != 0)
         broken[hit] = 2
         on[hit] = 0
-    D = D._replace(of_pair=of_pair, pmom=np.zeros((len(P.nbr), 3)))
+    D = D._replace(of_pair=of_pair)
     bonded = D.pair[(D.cb_on != 0)]
     P.model[bonded] = MODEL_CONTACT_BOND
     st.D = D

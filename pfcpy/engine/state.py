@@ -317,7 +317,7 @@ def empty_pairs(n):
     z = np.zeros(0, np.int64)
     return PairArrays(ptr=np.zeros(n + 1, np.int64), nbr=z, model=z.copy(), shear=np.zeros((0, 3)),
                       fs=np.zeros((0, 3)), fn=np.zeros(0), nrm=np.zeros((0, 3)), un=np.zeros(0),
-                      rptr=np.zeros(n + 1, np.int64), ridx=z.copy())
+                      span=np.zeros(1, np.int64))
 
 
 def old_pair_histories(st):
@@ -372,10 +372,9 @@ def rebuild(st, pair_hist, wall_hist, wall_move_reset=True) -> None:
     (ptr, nbr), st.row_cap = padded_search(nb.find_pairs, n, st.row_cap,
                                            B.pos, B.radius, st.skin, lo, h, dims, cell, start)
     npair = len(nbr)
-    rptr, ridx = nb.reverse_rows(ptr, nbr, n)
     P = PairArrays(ptr=ptr, nbr=nbr, model=np.zeros(npair, np.int64), shear=np.zeros((npair, 3)),
                    fs=np.zeros((npair, 3)), fn=np.zeros(npair), nrm=np.zeros((npair, 3)),
-                   un=np.full(npair, -1.0), rptr=rptr, ridx=ridx)
+                   un=np.full(npair, -1.0), span=nb.pair_span(ptr, nbr))
     a, b, sh = pair_hist
     if len(a):
         nb.carry_pairs(ptr, nbr, remap(a, new_of_old), remap(b, new_of_old), sh, P.shear, P.un)

@@ -29,7 +29,7 @@ def one_parallel_bond():
     fields["pb_on"][0] = 1
     fields["pb_kn"][0] = 1e9
     fields["pb_ks"][0] = 1e9
-    return BondArrays(**fields, of_pair=np.zeros(1, np.int64), pmom=np.zeros((1, 3)))
+    return BondArrays(**fields, of_pair=np.zeros(1, np.int64))
 
 
 @pytest.mark.parametrize("row", list(CONTACT_MODELS.values()), ids=list(CONTACT_MODELS))

@@ -280,7 +280,11 @@ solve time 1.0
     assert moved == pytest.approx(travel, rel=1e-9)
     # Compression: the balls push the piston up (+z) harder and harder.
     assert forces[-1] > forces[0] and forces[-1] > 5 * weight
-    assert all(later >= earlier * 0.8 for earlier, later in zip(forces, forces[1:]))
+    # Until the bed jams the piston meets single balls and its force is impact noise;
+    # once it carries more than 5 weights the compressed bed's force keeps growing.
+    jammed = [f for f in forces if f > 5 * weight]
+    assert len(jammed) >= 2
+    assert all(later >= earlier * 0.8 for earlier, later in zip(jammed, jammed[1:]))
     # Frictionless side walls carry no vertical load: the floor takes the piston's force
     # plus the weight, up to the bed's inertia at 0.1 m/s (well under 15 %).
     floor = -float(r.model.walls[1].force[2])

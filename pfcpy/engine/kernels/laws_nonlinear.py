@@ -268,9 +268,8 @@ def hertz_rhs(x, v, c):
 # bond (on flag, kn ks N/m^3, normal and shear strength Pa, radius multiplier, normal
 # force N (compressive-positive), shear force (3) N, twisting moment N m, bending moment
 # (3) N m, broken code, sigma_max and tau_max at break); pair (k,): its candidate pair or
-# -1; of_pair (p,): the bond of each pair or -1; pmom (p,3): the bond moment on B of each
-# pair this step (N m).
+# -1; of_pair (p,): the bond of each pair or -1 (empty while there are no bonds).
 BondArrays = namedtuple(
     "BondArrays",
     "ids cb_on cb_n cb_s cb_broken cb_at_break pb_on pb_kn pb_ks pb_ns pb_ss pb_mult "
-    "pb_fn pb_fs pb_mt pb_mb pb_broken pb_at_break pair of_pair pmom")
+    "pb_fn pb_fs pb_mt pb_mb pb_broken pb_at_break pair of_pair")

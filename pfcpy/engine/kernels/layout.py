@@ -18,11 +18,9 @@ BallArrays = namedtuple(
 # Ball-ball candidate pairs in CSR rows by the lower index a: ptr (n+1,), nbr (p,) = b > a,
 # model (p,) contact-model id; shear (p,3) elastic shear force on b (the history);
 # fs (p,3) total shear force on b (spring + dashpot), fn (p,) normal force on b along nrm,
-# nrm (p,3) unit normal a -> b, un (p,) overlap (-1 when not touching);
-# rptr (n+1,) int32, ridx (p,2) int32: for each ball the pairs where it is b, in a fixed
-# order, as rows [pair, its lower ball a] (the force pass reads both sides of a pair
-# from the ball's own rows: kernels.step).
-PairArrays = namedtuple("PairArrays", "ptr nbr model shear fs fn nrm un rptr ridx")
+# nrm (p,3) unit normal a -> b, un (p,) overlap (-1 when not touching); span (1,): the
+# largest b - a of any pair (the force pass's chunk length, kernels.step).
+PairArrays = namedtuple("PairArrays", "ptr nbr model shear fs fn nrm un span")
 
 # Wall elements (one per face, plane or cone shell): kind (e,) ELEM_*, wall (e,) wall
 # index, face (e,) face number in its wall, vstart (e+1,) into verts (v,3) (polygon

@@ -153,24 +153,13 @@ def compact_rows(rows, counts):
 
 
 @jit
-def reverse_rows(ptr, nbr, n):
-    """For each ball, the pairs in which it is b, in pair order (a fixed order):
-    rptr (n+1,) and ridx (m, 2) rows [pair p, its lower ball a], int32 (half the bytes
-    the force pass streams)."""
-    rptr = np.zeros(n + 1, np.int32)
-    for p in range(nbr.shape[0]):
-        rptr[nbr[p] + 1] += 1
-    for i in range(n):
-        rptr[i + 1] += rptr[i]
-    fill = rptr[:-1].copy()
-    ridx = np.empty((nbr.shape[0], 2), np.int32)
-    for a in range(n):
+def pair_span(ptr, nbr):
+    """(1,) array: the largest b - a of the pairs (a, b) (0 without pairs)."""
+    span = np.zeros(1, np.int64)
+    for a in range(ptr.shape[0] - 1):
         for p in range(ptr[a], ptr[a + 1]):
-            b = nbr[p]
-            ridx[fill[b], 0] = p
-            ridx[fill[b], 1] = a
-            fill[b] += 1
-    return rptr, ridx
+            span[0] = max(span[0], nbr[p] - a)
+    return span
 
 
 @jit

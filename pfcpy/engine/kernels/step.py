@@ -6,23 +6,22 @@ Velocity Verlet (kick-drift-kick), i.e. leapfrog with the velocities kept at who
   1. drift, parallel over balls:  v += (F(t)/m) dt/2,  x(t+dt) = x(t) + v dt  (and the
      walls move by their velocity);
   2. force-displacement at x(t+dt), with v = v(t+dt/2) (the velocity that made this
-     step's displacement, as leapfrog's), fused with the law of motion: parallel over
-     balls, each ball computes every contact it has itself (its own candidate rows as the
-     lower ball A, its reverse rows as B: a full list), so nothing is scattered and no
-     second pass gathers; F(t+dt) = contacts + gravity is stored per ball;
-  3. wall resultants (sequential, fixed order);
+     step's displacement, as leapfrog's): each candidate pair once, by its lower ball,
+     its force added to both balls (pair_rows);
+  3. per ball: wall contacts and gravity added, fixed DOFs zeroed, the next drift
+     predicted (finish_rows); wall resultants (sequential, fixed order);
   and the second half-kick v(t+dt) = v + (F(t+dt)/m) dt/2, which a step does at the start
-  of the next one (so step 1 may read partner velocities without a race) and a call at
+  of the next one (so step 2 reads partner velocities without a race) and a call at
   its end. A free fall is then exact: z(t) = z0 - g t^2/2 at any dt.
 Local damping, -alpha |F| sign(v) per component, is applied in each half-kick with the
 velocity at hand then (v(t) in the first, v(t+dt/2) in the second).
-A pair is computed by both its balls, by the same code on the same inputs in the same
-order (A = lower index), so both get bit-equal forces. Its history is double-buffered:
-step k reads the shear force and overlap of buffer k % 2 and the lower ball writes them to
-the other one, so the upper ball never reads a half-updated pair. Bonded pairs (bonds
-mutate their records) are computed once, by the lower ball, in a pass before the fused
-one, which then reads their stored forces.
-No sum crosses threads, so 1 and 2 threads give identical bits.
+Determinism without atomics (as a graph colouring, but fixed by the list, not the
+threads): balls are in cell order, so a pair (a, b > a) has b - a <= span, the list's
+largest reach. Chunks of span consecutive balls then write only to themselves and the
+next chunk; all even chunks run at once, then all odd ones. Every ball receives its
+contributions in one fixed order (chunk, then ball, then row) whatever the thread count,
+so 1 and 2 threads give identical bits. A pair's history is updated in place by the one
+call that computes it.
 """
 from __future__ import annotations
 
@@ -122,6 +121,9 @@ def kick_rows(B, first, last, dt, gx, gy, gz, nkick, drift, half_skin2, local_on
             B_eacc[i, EACC_BODY] += e_body
             B_eacc[i, EACC_DAMPING] += e_damp
         if drift:
+            for c in range(3):              # the pair pass accumulates the next forces here
+                B_force[i, c] = 0.0
+                B_moment[i, c] = 0.0
             moved = 0.0
             for c in range(3):
                 step = B_vel[i, c] * dt
@@ -150,233 +152,237 @@ def kick_rows(B, first, last, dt, gx, gy, gz, nkick, drift, half_skin2, local_on
 
 
 @jit
-def bond_rows(B, P, D, sr, ur, sw, uw, pre, first, last, dt, beta_n, beta_s, overlap_limit, shear_on,
-              viscous_on, notension, energy_on, status):
-    """The bonded pairs of rows first..last-1 (lower balls), computed once by their lower
-    ball (a bond's update changes its record): writes the pair's force (P.fn, P.fs,
-    P.nrm), history (sw, uw), bond moment on B (D.pmom) and pre[p] = 1, which the fused
-    pass then reads; pre[p] = 0 for the other pairs. sr/ur: the history read this step."""
-    B_gmod, B_poiss, B_bad, B_eacc, B_fric = B.gmod, B.poiss, B.bad, B.eacc, B.fric
+def bonded_pair(B, P, D, k, p, a, b, dt, beta_n, beta_s, overlap_limit, shear_on, viscous_on,
+                notension, status):
+    """Pair p (a < b) carrying bond k: its contact (a contact bond acts at any gap) and its
+    parallel bond. Stores the pair (history, force, normal) and returns (bond moment on B
+    (mx, my, mz), e_fric, e_visc). A contact bond that breaks makes the pair a linear slip
+    contact at once (PFC)."""
+    B_gmod, B_poiss, B_bad, B_fric = B.gmod, B.poiss, B.bad, B.fric
     B_kn, B_ks, B_mass, B_pos, B_radius, B_spin, B_vel = B.kn, B.ks, B.mass, B.pos, B.radius, B.spin, B.vel
-    D_of_pair, D_pmom, D_cb_on, D_pb_on = D.of_pair, D.pmom, D.cb_on, D.pb_on
-    P_fn, P_fs, P_model, P_nbr, P_nrm, P_ptr = P.fn, P.fs, P.model, P.nbr, P.nrm, P.ptr
+    P_fn, P_fs, P_model, P_nrm, P_shear, P_un = P.fn, P.fs, P.model, P.nrm, P.shear, P.un
+    dx, dy, dz = B_pos[b, 0] - B_pos[a, 0], B_pos[b, 1] - B_pos[a, 1], B_pos[b, 2] - B_pos[a, 2]
+    ra, rb = B_radius[a], B_radius[b]
+    rsum = ra + rb
+    d = math.sqrt(dx * dx + dy * dy + dz * dz)
+    if d == 0.0:
+        B_bad[a, 0] = ERR_COINCIDENT
+        B_bad[a, 1] = b
+        status[ST_ERROR] = 1
+        P_fn[p] = 0.0
+        P_fs[p, 0] = P_fs[p, 1] = P_fs[p, 2] = 0.0
+        P_un[p] = -1.0
+        return 0.0, 0.0, 0.0, 0.0, 0.0
+    nx, ny, nz = dx / d, dy / d, dz / d
+    un = rsum - d
+    if un > overlap_limit * min(ra, rb):
+        B_bad[a, 0] = ERR_OVERLAP
+        B_bad[a, 1] = b
+        status[ST_ERROR] = 1
+    kn1, kn2 = B_kn[a], B_kn[b]
+    model = P_model[p]
+    if un > 0.0 and not has_stiffness(model, kn1, kn2, B_gmod[a], B_gmod[b]):
+        B_bad[a, 0] = ERR_NO_STIFFNESS
+        B_bad[a, 1] = b
+        status[ST_ERROR] = 1
+    vx, vy, vz = contact_velocity(B_vel, B_spin, a, b, ra - 0.5 * un, rb - 0.5 * un, nx, ny, nz, shear_on)
+    ma, mb = B_mass[a], B_mass[b]
+    meff = ma * mb / (ma + mb)
+    mu = min(B_fric[a], B_fric[b])
+    rstar = ra * rb / rsum
+    cb_n = cb_s = math.inf
+    if model == MODEL_CONTACT_BOND:
+        cb_n, cb_s = D.cb_n[k], D.cb_s[k]
+    fn = fsx = fsy = fsz = shx = shy = shz = e_fric = e_visc = 0.0
+    code = 1
+    energy_on = True            # bonded pairs are few: always report the energies
+    if un > 0.0 or model == MODEL_CONTACT_BOND:
+        fn, fsx, fsy, fsz, shx, shy, shz, e_fric, e_visc, code = contact_force(
+            model, nx, ny, nz, un, P_un[p], vx, vy, vz, P_shear[p, 0], P_shear[p, 1], P_shear[p, 2],
+            series(kn1, kn2), series(B_ks[a], B_ks[b]), B_gmod[a], B_poiss[a], B_gmod[b], B_poiss[b], rstar,
+            mu, meff, dt, beta_n, beta_s, cb_n, cb_s, shear_on, viscous_on, notension, energy_on)
+        if code >= LAW_BROKE_NORMAL:     # the contact bond broke: a slip contact now
+            D.cb_on[k] = 0
+            D.cb_broken[k] = code
+            D.cb_at_break[k, 0] = -fn
+            D.cb_at_break[k, 1] = math.sqrt(shx * shx + shy * shy + shz * shz)
+            model = MODEL_LINEAR
+            P_model[p] = model
+            fn = fsx = fsy = fsz = shx = shy = shz = e_fric = e_visc = 0.0
+            code = 1
+            if un > 0.0:
+                fn, fsx, fsy, fsz, shx, shy, shz, e_fric, e_visc, code = contact_force(
+                    model, nx, ny, nz, un, P_un[p], vx, vy, vz, P_shear[p, 0], P_shear[p, 1], P_shear[p, 2],
+                    series(kn1, kn2), series(B_ks[a], B_ks[b]), B_gmod[a], B_poiss[a], B_gmod[b],
+                    B_poiss[b], rstar, mu, meff, dt, beta_n, beta_s, cb_n, cb_s,
+                    shear_on, viscous_on, notension, energy_on)
+    if code == LAW_UNKNOWN:
+        B_bad[a, 0] = ERR_MODEL
+        B_bad[a, 1] = b
+        status[ST_ERROR] = 1
+    bmx = bmy = bmz = 0.0
+    if D.pb_on[k] != 0:
+        rwx = B_spin[b, 0] - B_spin[a, 0]
+        rwy = B_spin[b, 1] - B_spin[a, 1]
+        rwz = B_spin[b, 2] - B_spin[a, 2]
+        bfn, bfx, bfy, bfz, bmx, bmy, bmz, bcode = bond_force(
+            MODEL_PARALLEL_BOND, D, k, nx, ny, nz, vx, vy, vz, rwx, rwy, rwz, min(ra, rb), dt)
+        if bcode == LAW_UNKNOWN:
+            B_bad[a, 0] = ERR_MODEL
+            B_bad[a, 1] = b
+            status[ST_ERROR] = 1
+        fn += bfn
+        fsx += bfx
+        fsy += bfy
+        fsz += bfz
+    P_shear[p, 0], P_shear[p, 1], P_shear[p, 2] = shx, shy, shz
+    P_un[p] = un
+    P_fs[p, 0], P_fs[p, 1], P_fs[p, 2] = fsx, fsy, fsz
+    P_fn[p] = fn
+    P_nrm[p, 0], P_nrm[p, 1], P_nrm[p, 2] = nx, ny, nz
+    return bmx, bmy, bmz, e_fric, e_visc
+
+
+@jit
+def pair_rows(B, P, D, first, last, dt, beta_n, beta_s, overlap_limit, shear_on, viscous_on, notension,
+              energy_on, bonds_on, status):
+    """Every candidate pair of the lower balls first..last-1, each computed once: its
+    contact law at the present positions and v(t+dt/2), its history, force and normal
+    stored on the pair, its force and moment added to both balls' accumulators (B.force,
+    B.moment; F on B, -F on A). Writes balls first..last-1 and the balls their pairs reach
+    (run_steps keeps concurrent calls apart). dt: the step of the shear increments and
+    dissipation (0: forces at the present state, nothing advanced)."""
+    B_bad, B_eacc, B_force, B_fric, B_gmod, B_kn, B_ks = B.bad, B.eacc, B.force, B.fric, B.gmod, B.kn, B.ks
+    B_mass, B_moment, B_poiss, B_pos, B_radius, B_spin, B_vel = (
+        B.mass, B.moment, B.poiss, B.pos, B.radius, B.spin, B.vel)
+    P_fn, P_fs, P_model, P_nbr, P_nrm, P_ptr, P_shear, P_un = (
+        P.fn, P.fs, P.model, P.nbr, P.nrm, P.ptr, P.shear, P.un)
+    D_of_pair, D_cb_on, D_pb_on = D.of_pair, D.cb_on, D.pb_on
     for a in range(first, last):
         xa, ya, za = B_pos[a, 0], B_pos[a, 1], B_pos[a, 2]
         ra = B_radius[a]
+        fax = fay = faz = 0.0
+        max_ = may = maz = 0.0
         e_fric_a = 0.0
         e_visc_a = 0.0
         for p in range(P_ptr[a], P_ptr[a + 1]):
-            k = D_of_pair[p]
-            if k < 0 or (D_cb_on[k] == 0 and D_pb_on[k] == 0):
-                pre[p] = 0
-                continue
-            pre[p] = 1
-            D_pmom[p, 0] = D_pmom[p, 1] = D_pmom[p, 2] = 0.0
             b = P_nbr[p]
-            dx, dy, dz = B_pos[b, 0] - xa, B_pos[b, 1] - ya, B_pos[b, 2] - za
-            rb = B_radius[b]
-            rsum = ra + rb
-            d = math.sqrt(dx * dx + dy * dy + dz * dz)
-            if d == 0.0:
-                B_bad[a, 0] = ERR_COINCIDENT
-                B_bad[a, 1] = b
-                status[ST_ERROR] = 1
-                P_fn[p] = 0.0
-                P_fs[p, 0] = P_fs[p, 1] = P_fs[p, 2] = 0.0
-                uw[p] = -1.0
-                continue
-            nx, ny, nz = dx / d, dy / d, dz / d
-            un = rsum - d
-            if un > overlap_limit * min(ra, rb):
-                B_bad[a, 0] = ERR_OVERLAP
-                B_bad[a, 1] = b
-                status[ST_ERROR] = 1
-            kn1, kn2 = B_kn[a], B_kn[b]
-            model = P_model[p]
-            if un > 0.0 and not has_stiffness(model, kn1, kn2, B_gmod[a], B_gmod[b]):
-                B_bad[a, 0] = ERR_NO_STIFFNESS
-                B_bad[a, 1] = b
-                status[ST_ERROR] = 1
-            vx, vy, vz = contact_velocity(B_vel, B_spin, a, b, ra - 0.5 * un, rb - 0.5 * un,
-                                          nx, ny, nz, shear_on)
-            ma, mb = B_mass[a], B_mass[b]
-            meff = ma * mb / (ma + mb)
-            mu = min(B_fric[a], B_fric[b])
-            rstar = ra * rb / rsum
-            cb_n = cb_s = math.inf
-            if model == MODEL_CONTACT_BOND:
-                cb_n, cb_s = D.cb_n[k], D.cb_s[k]
-            fn = fsx = fsy = fsz = shx = shy = shz = e_fric = e_visc = 0.0
-            code = 1
-            if un > 0.0 or model == MODEL_CONTACT_BOND:
+            bmx = bmy = bmz = 0.0
+            k = D_of_pair[p] if bonds_on else -1
+            if k >= 0 and (D_cb_on[k] != 0 or D_pb_on[k] != 0):
+                bmx, bmy, bmz, e_fric, e_visc = bonded_pair(
+                    B, P, D, k, p, a, b, dt, beta_n, beta_s, overlap_limit, shear_on, viscous_on, notension, status)
+                fn = P_fn[p]
+                un = P_un[p]
+                if fn == 0.0 and un < 0.0:
+                    continue
+                nx, ny, nz = P_nrm[p, 0], P_nrm[p, 1], P_nrm[p, 2]
+                fsx, fsy, fsz = P_fs[p, 0], P_fs[p, 1], P_fs[p, 2]
+            else:
+                dx, dy, dz = B_pos[b, 0] - xa, B_pos[b, 1] - ya, B_pos[b, 2] - za
+                rb = B_radius[b]
+                rsum = ra + rb
+                d2 = dx * dx + dy * dy + dz * dz
+                if d2 >= rsum * rsum:
+                    if P_un[p] >= 0.0:                # apart: the history goes
+                        P_shear[p, 0] = P_shear[p, 1] = P_shear[p, 2] = 0.0
+                        P_un[p] = -1.0
+                    continue
+                d = math.sqrt(d2)
+                if d == 0.0:
+                    B_bad[a, 0] = ERR_COINCIDENT
+                    B_bad[a, 1] = b
+                    status[ST_ERROR] = 1
+                    P_un[p] = -1.0
+                    continue
+                inv_d = 1.0 / d
+                nx, ny, nz = dx * inv_d, dy * inv_d, dz * inv_d
+                un = rsum - d
+                kn1, kn2 = B_kn[a], B_kn[b]
+                model = P_model[p]
+                if un > overlap_limit * min(ra, rb):
+                    B_bad[a, 0] = ERR_OVERLAP
+                    B_bad[a, 1] = b
+                    status[ST_ERROR] = 1
+                if not has_stiffness(model, kn1, kn2, B_gmod[a], B_gmod[b]):
+                    B_bad[a, 0] = ERR_NO_STIFFNESS
+                    B_bad[a, 1] = b
+                    status[ST_ERROR] = 1
+                vx, vy, vz = contact_velocity(B_vel, B_spin, a, b, ra - 0.5 * un, rb - 0.5 * un,
+                                              nx, ny, nz, shear_on)
+                ma, mb = B_mass[a], B_mass[b]
                 fn, fsx, fsy, fsz, shx, shy, shz, e_fric, e_visc, code = contact_force(
-                    model, nx, ny, nz, un, ur[p], vx, vy, vz, sr[p, 0], sr[p, 1], sr[p, 2],
-                    series(kn1, kn2), series(B_ks[a], B_ks[b]), B_gmod[a], B_poiss[a], B_gmod[b], B_poiss[b], rstar,
-                    mu, meff, dt, beta_n, beta_s, cb_n, cb_s, shear_on, viscous_on, notension, energy_on)
-                if code >= LAW_BROKE_NORMAL:     # the contact bond broke: a slip contact now
-                    D.cb_on[k] = 0
-                    D.cb_broken[k] = code
-                    D.cb_at_break[k, 0] = -fn
-                    D.cb_at_break[k, 1] = math.sqrt(shx * shx + shy * shy + shz * shz)
-                    model = MODEL_LINEAR
-                    P_model[p] = model
-                    fn = fsx = fsy = fsz = shx = shy = shz = e_fric = e_visc = 0.0
-                    code = 1
-                    if un > 0.0:
-                        fn, fsx, fsy, fsz, shx, shy, shz, e_fric, e_visc, code = contact_force(
-                            model, nx, ny, nz, un, ur[p], vx, vy, vz, sr[p, 0], sr[p, 1], sr[p, 2],
-                            series(kn1, kn2), series(B_ks[a], B_ks[b]), B_gmod[a], B_poiss[a], B_gmod[b],
-                            B_poiss[b], rstar, mu, meff, dt, beta_n, beta_s, cb_n, cb_s,
-                            shear_on, viscous_on, notension, energy_on)
-            if code == LAW_UNKNOWN:
-                B_bad[a, 0] = ERR_MODEL
-                B_bad[a, 1] = b
-                status[ST_ERROR] = 1
-            if D_pb_on[k] != 0:
-                rwx = B_spin[b, 0] - B_spin[a, 0]
-                rwy = B_spin[b, 1] - B_spin[a, 1]
-                rwz = B_spin[b, 2] - B_spin[a, 2]
-                bfn, bfx, bfy, bfz, bmx, bmy, bmz, bcode = bond_force(
-                    MODEL_PARALLEL_BOND, D, k, nx, ny, nz, vx, vy, vz, rwx, rwy, rwz, min(ra, rb), dt)
-                if bcode == LAW_UNKNOWN:
+                    model, nx, ny, nz, un, P_un[p], vx, vy, vz, P_shear[p, 0], P_shear[p, 1], P_shear[p, 2],
+                    series(kn1, kn2), series(B_ks[a], B_ks[b]), B_gmod[a], B_poiss[a], B_gmod[b], B_poiss[b],
+                    ra * rb / rsum, min(B_fric[a], B_fric[b]), ma * mb / (ma + mb), dt, beta_n, beta_s,
+                    math.inf, math.inf, shear_on, viscous_on, notension, energy_on)
+                if code == LAW_UNKNOWN:
                     B_bad[a, 0] = ERR_MODEL
                     B_bad[a, 1] = b
                     status[ST_ERROR] = 1
-                fn += bfn
-                fsx += bfx
-                fsy += bfy
-                fsz += bfz
-                D_pmom[p, 0], D_pmom[p, 1], D_pmom[p, 2] = bmx, bmy, bmz
-            sw[p, 0], sw[p, 1], sw[p, 2] = shx, shy, shz
-            uw[p] = un
-            P_fs[p, 0], P_fs[p, 1], P_fs[p, 2] = fsx, fsy, fsz
-            P_fn[p] = fn
-            P_nrm[p, 0], P_nrm[p, 1], P_nrm[p, 2] = nx, ny, nz
+                P_shear[p, 0], P_shear[p, 1], P_shear[p, 2] = shx, shy, shz
+                P_un[p] = un
+                P_fs[p, 0], P_fs[p, 1], P_fs[p, 2] = fsx, fsy, fsz
+                P_fn[p] = fn
+                P_nrm[p, 0], P_nrm[p, 1], P_nrm[p, 2] = nx, ny, nz
             e_fric_a += e_fric
             e_visc_a += e_visc
+            fx, fy, fz = fn * nx + fsx, fn * ny + fsy, fn * nz + fsz       # on B; A feels -F
+            fax -= fx
+            fay -= fy
+            faz -= fz
+            B_force[b, 0] += fx
+            B_force[b, 1] += fy
+            B_force[b, 2] += fz
+            if shear_on:      # A: (la n) x (-F_s); B: (-lb n) x F_s; both -l (n x F_s), l = R - U_n/2
+                tx, ty, tz = ny * fsz - nz * fsy, nz * fsx - nx * fsz, nx * fsy - ny * fsx
+                la = ra - 0.5 * un
+                lb = B_radius[b] - 0.5 * un
+                max_ -= la * tx + bmx
+                may -= la * ty + bmy
+                maz -= la * tz + bmz
+                B_moment[b, 0] += bmx - lb * tx
+                B_moment[b, 1] += bmy - lb * ty
+                B_moment[b, 2] += bmz - lb * tz
+        B_force[a, 0] += fax
+        B_force[a, 1] += fay
+        B_force[a, 2] += faz
+        if shear_on:
+            B_moment[a, 0] += max_
+            B_moment[a, 1] += may
+            B_moment[a, 2] += maz
         if energy_on:
             B_eacc[a, EACC_FRICTION] += e_fric_a
             B_eacc[a, EACC_DAMPING] += e_visc_a
 
 
 @jit
-def force_rows(B, P, W, C, D, sr, ur, sw, uw, pre, first, last, dt, dt_inc, gx, gy, gz, half_skin2,
-               beta_n, beta_s, overlap_limit, shear_on, local_on, viscous_on, notension, gravity_on,
-               energy_on, walls_on, bonds_on, status):
-    """Forces on the balls first..last-1 at the present positions and velocities: every
-    ball-ball contact of the ball (own rows as A, reverse rows as B), its wall contacts,
-    gravity; stores F (contacts + gravity on free DOFs) and M in B.force / B.moment. The
-    lower ball of a pair, and the ball of a wall contact, also store the contact (history
-    in sw/uw, force, normal) and its energies. dt_inc: the step of the shear increments
-    and dissipation (0: forces at the present state, nothing advanced). Then predicts the
-    next drift exactly (the two half-kicks kick_rows will do) and asks for a rebuild when
-    it would take the ball more than half the skin from where the lists were built."""
+def finish_rows(B, W, C, first, last, dt, dt_inc, gx, gy, gz, half_skin2, beta_n, beta_s, overlap_limit,
+                shear_on, local_on, viscous_on, notension, gravity_on, energy_on, walls_on, status):
+    """Balls first..last-1, after the pair pass: add their wall contacts and gravity to the
+    contact forces of B.force / B.moment, zero the fixed DOFs (their work is the boundary
+    energy), store the wall contacts (history, force, normal, moment on the wall), then
+    predict the next drift exactly (the two half-kicks kick_rows will do) and ask for a
+    rebuild when it would take the ball more than half the skin from where the lists were
+    built."""
     B_bad, B_damp, B_eacc, B_force, B_free = B.bad, B.damp, B.eacc, B.force, B.free
     B_fric, B_gmod, B_hertz, B_inv_mass, B_kn, B_ks = B.fric, B.gmod, B.hertz, B.inv_mass, B.kn, B.ks
     B_mass, B_moment, B_poiss, B_pos, B_radius = B.mass, B.moment, B.poiss, B.pos, B.radius
     B_ref, B_spin, B_vel = B.ref, B.spin, B.vel
-    P_fn, P_fs, P_model, P_nbr, P_nrm, P_ptr, P_ridx, P_rptr = (
-        P.fn, P.fs, P.model, P.nbr, P.nrm, P.ptr, P.ridx, P.rptr)
     C_ptr, C_elem, C_fn, C_fs, C_moment, C_nrm, C_shear, C_un = (
         C.ptr, C.elem, C.fn, C.fs, C.moment, C.nrm, C.shear, C.un)
     W_kind, W_vstart, W_verts, W_normal, W_rad = W.kind, W.vstart, W.verts, W.normal, W.rad
     W_center, W_fric, W_kn, W_ks, W_spin, W_vel, W_wall = W.center, W.fric, W.kn, W.ks, W.spin, W.vel, W.wall
-    D_pmom = D.pmom
     for i in range(first, last):
         xi, yi, zi = B_pos[i, 0], B_pos[i, 1], B_pos[i, 2]
         ri = B_radius[i]
-        fx = fy = fz = 0.0
+        fx, fy, fz = B_force[i, 0], B_force[i, 1], B_force[i, 2]
         mx = my = mz = 0.0
+        if shear_on:
+            mx, my, mz = B_moment[i, 0], B_moment[i, 1], B_moment[i, 2]
         e_fric_i = 0.0
         e_visc_i = 0.0
         e_bound_i = 0.0
-        p0 = P_ptr[i]
-        nown = P_ptr[i + 1] - p0
-        r0 = P_rptr[i]
-        nall = nown + (P_rptr[i + 1] - r0)
-        for j in range(nall):
-            if j < nown:                 # i is A: it feels -F and stores the pair
-                p = p0 + j
-                a = i
-                b = P_nbr[p]
-                owner = True
-                sgn = -1.0
-            else:                        # i is B: it feels +F
-                p = P_ridx[r0 + j - nown, 0]
-                a = P_ridx[r0 + j - nown, 1]
-                b = i
-                owner = False
-                sgn = 1.0
-            if bonds_on and pre[p] != 0:        # computed by bond_rows this step
-                mx += sgn * D_pmom[p, 0]
-                my += sgn * D_pmom[p, 1]
-                mz += sgn * D_pmom[p, 2]
-                fn = P_fn[p]
-                un = uw[p]
-                if fn == 0.0 and un < 0.0:
-                    continue
-                nx, ny, nz = P_nrm[p, 0], P_nrm[p, 1], P_nrm[p, 2]
-                fsx, fsy, fsz = P_fs[p, 0], P_fs[p, 1], P_fs[p, 2]
-            else:
-                xa, ya, za = B_pos[a, 0], B_pos[a, 1], B_pos[a, 2]
-                dx, dy, dz = B_pos[b, 0] - xa, B_pos[b, 1] - ya, B_pos[b, 2] - za
-                ra, rb = B_radius[a], B_radius[b]
-                rsum = ra + rb
-                d2 = dx * dx + dy * dy + dz * dz
-                if d2 >= rsum * rsum:
-                    if owner and (ur[p] >= 0.0 or uw[p] >= 0.0):     # apart: the history goes
-                        sw[p, 0] = sw[p, 1] = sw[p, 2] = 0.0
-                        uw[p] = -1.0
-                    continue
-                d = math.sqrt(d2)
-                if d == 0.0:
-                    if owner:
-                        B_bad[a, 0] = ERR_COINCIDENT
-                        B_bad[a, 1] = b
-                        status[ST_ERROR] = 1
-                        uw[p] = -1.0
-                    continue
-                nx, ny, nz = dx / d, dy / d, dz / d
-                un = rsum - d
-                kn1, kn2 = B_kn[a], B_kn[b]
-                model = P_model[p]
-                if owner:
-                    if un > overlap_limit * min(ra, rb):
-                        B_bad[a, 0] = ERR_OVERLAP
-                        B_bad[a, 1] = b
-                        status[ST_ERROR] = 1
-                    if not has_stiffness(model, kn1, kn2, B_gmod[a], B_gmod[b]):
-                        B_bad[a, 0] = ERR_NO_STIFFNESS
-                        B_bad[a, 1] = b
-                        status[ST_ERROR] = 1
-                vx, vy, vz = contact_velocity(B_vel, B_spin, a, b, ra - 0.5 * un, rb - 0.5 * un,
-                                              nx, ny, nz, shear_on)
-                ma, mb = B_mass[a], B_mass[b]
-                fn, fsx, fsy, fsz, shx, shy, shz, e_fric, e_visc, code = contact_force(
-                    model, nx, ny, nz, un, ur[p], vx, vy, vz, sr[p, 0], sr[p, 1], sr[p, 2],
-                    series(kn1, kn2), series(B_ks[a], B_ks[b]), B_gmod[a], B_poiss[a], B_gmod[b], B_poiss[b],
-                    ra * rb / rsum, min(B_fric[a], B_fric[b]), ma * mb / (ma + mb), dt_inc, beta_n, beta_s,
-                    math.inf, math.inf, shear_on, viscous_on, notension, energy_on)
-                if owner:
-                    if code == LAW_UNKNOWN:
-                        B_bad[a, 0] = ERR_MODEL
-                        B_bad[a, 1] = b
-                        status[ST_ERROR] = 1
-                    sw[p, 0], sw[p, 1], sw[p, 2] = shx, shy, shz
-                    uw[p] = un
-                    P_fs[p, 0], P_fs[p, 1], P_fs[p, 2] = fsx, fsy, fsz
-                    P_fn[p] = fn
-                    P_nrm[p, 0], P_nrm[p, 1], P_nrm[p, 2] = nx, ny, nz
-                    e_fric_i += e_fric
-                    e_visc_i += e_visc
-            fx += sgn * (fn * nx + fsx)
-            fy += sgn * (fn * ny + fsy)
-            fz += sgn * (fn * nz + fsz)
-            if shear_on:                 # A: (la n) x (-F); B: (-lb n) x F; both -l (n x F_s)
-                lev = ri - 0.5 * un
-                mx -= lev * (ny * fsz - nz * fsy)
-                my -= lev * (nz * fsx - nx * fsz)
-                mz -= lev * (nx * fsy - ny * fsx)
         if walls_on:
             for q in range(C_ptr[i], C_ptr[i + 1]):
                 e = C_elem[q]
@@ -528,11 +534,10 @@ def run_steps(B, P, W, C, D, prm, flg, status, nsteps):
     status[ST_STEPS] = 0
     if nsteps <= 0:
         return 0
-    # the second history buffer (one allocation per call, none per step)
-    sh_alt = P.shear.copy()
-    un_alt = P.un.copy()
-    pre = np.zeros(P.un.shape[0] if bonds_on else 0, np.int8)
-    flip = 0                               # 0: the current history is in P.shear / P.un
+    # pair chunks: no pair reaches more than span balls up, so chunks span long, taken
+    # even ones then odd ones, never write the same ball at once (chunk k writes k, k+1)
+    span = max(1, P.span[0])
+    nchunk = (n + span - 1) // span
     first = status[ST_FORCES] == 0
     for s in range(nsteps + (1 if first else 0)):
         evaluate_only = first and s == 0
@@ -543,20 +548,19 @@ def run_steps(B, P, W, C, D, prm, flg, status, nsteps):
                           local_on, shear_on, gravity_on, energy_on, status)
             if walls_move:
                 move_walls(W, dt)
-        if flip == 0:
-            sr, ur, sw, uw = P.shear, P.un, sh_alt, un_alt
         else:
-            sr, ur, sw, uw = sh_alt, un_alt, P.shear, P.un
+            B.force[:] = 0.0                   # kick_rows clears them after its kick
+            B.moment[:] = 0.0
         dt_inc = 0.0 if evaluate_only else dt
-        if bonds_on:
-            for blk in prange(nblock):
-                bond_rows(B, P, D, sr, ur, sw, uw, pre, blk * BLOCK, min(n, (blk + 1) * BLOCK), dt_inc,
-                          beta_n, beta_s, overlap_limit, shear_on, viscous_on, notension, energy_on, status)
+        for phase in range(2):
+            for c in prange((nchunk - phase + 1) // 2):
+                k = phase + 2 * c
+                pair_rows(B, P, D, k * span, min(n, (k + 1) * span), dt_inc, beta_n, beta_s, overlap_limit,
+                          shear_on, viscous_on, notension, energy_on, bonds_on, status)
         for blk in prange(nblock):
-            force_rows(B, P, W, C, D, sr, ur, sw, uw, pre, blk * BLOCK, min(n, (blk + 1) * BLOCK), dt, dt_inc,
-                       gx, gy, gz, half_skin2, beta_n, beta_s, overlap_limit, shear_on, local_on, viscous_on,
-                       notension, gravity_on, energy_on, walls_on, bonds_on, status)
-        flip = 1 - flip
+            finish_rows(B, W, C, blk * BLOCK, min(n, (blk + 1) * BLOCK), dt, dt_inc, gx, gy, gz, half_skin2,
+                        beta_n, beta_s, overlap_limit, shear_on, local_on, viscous_on, notension, gravity_on,
+                        energy_on, walls_on, status)
         if walls_on:
             sum_wall_loads(W, C)
             if walls_move:
@@ -573,9 +577,6 @@ def run_steps(B, P, W, C, D, prm, flg, status, nsteps):
     for blk in prange(nblock):
         kick_rows(B, blk * BLOCK, min(n, (blk + 1) * BLOCK), dt, gx, gy, gz, 1, False, half_skin2,
                   local_on, shear_on, gravity_on, energy_on, status)
-    if flip == 1:
-        P.shear[:] = sh_alt
-        P.un[:] = un_alt
     return status[ST_STEPS]
 
 
