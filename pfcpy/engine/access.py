@@ -110,7 +110,8 @@ def contacts(model) -> Contacts:
     alive = (to_model[a] >= 0) & (to_model[b] >= 0)
     k, a, b = k[alive], a[alive], b[alive]
     un = P.un[k]
-    nrm = P.nrm[k]
+    d = B.pos[b] - B.pos[a]
+    nrm = d / np.linalg.norm(d, axis=1)[:, None] if len(k) else np.zeros((0, 3))
     point = B.pos[a] + (B.radius[a] - 0.5 * un)[:, None] * nrm
     kn = _series(B.kn[a], B.kn[b])
     ks = _series(B.ks[a], B.ks[b])

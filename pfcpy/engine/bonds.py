@@ -132,9 +132,12 @@ def attach(st) -> None:
     orient each bond as its pair, and break the bonds whose pair is no longer a candidate
     (drop those whose ball is gone)."""
     B, P = st.B, st.P
-    owner = np.repeat(np.arange(len(B.radius)), np.diff(P.ptr))
     hertz = B.hertz != 0.0
-    P.model[:] = np.where(hertz[owner] | hertz[P.nbr], MODEL_HERTZ, MODEL_LINEAR)
+    if np.any(hertz):          # (without Hertz balls every pair is linear: no per-pair temporaries)
+        owner = np.repeat(np.arange(len(B.radius)), np.diff(P.ptr))
+        P.model[:] = np.where(hertz[owner] | hertz[P.nbr], MODEL_HERTZ, MODEL_LINEAR)
+    else:
+        P.model[:] = MODEL_LINEAR
     D = getattr(st, "D", None)
     if D is None:
         st.D = empty_bonds(0)          # no bonds: the force pass never looks a pair up

@@ -95,10 +95,10 @@ def prepare(model, hooks=None):
                  or not np.array_equal(W_new.verts, st.W.verts)
                  or not np.array_equal(W_new.normal, st.W.normal)
                  or not np.array_equal(W_new.rad, st.W.rad))
-        ref = st.B.ref
+        ref = st.B.ref.copy()
         W_new.move[:] = st.W.move
         W_new.reach[:] = st.W.reach
-        st.B = S.gather_balls(model, st.perm, feats.energy)
+        st.B = S.gather_balls(model, st.perm, feats.energy, into=st.B)
         st.B.ref[:] = ref
         st.W = W_new
         if moved:
@@ -112,7 +112,7 @@ def prepare(model, hooks=None):
     st.prm[PRM_DT] = dt
     st.dirty = False
     st.runaway_ref = None                   # handlers may have given the balls energy
-    remember_inputs(model, st)
+    remember_inputs(model, st, watch=hooks is not None and hooks.before_step is not None)
     model.engine_state = st
     model.dt = dt
     if warning:
@@ -128,13 +128,18 @@ def settings_key(settings) -> tuple:
     return tuple(tuple(v.tolist()) if isinstance(v, np.ndarray) else v for v in vars(settings).values())
 
 
-def remember_inputs(model, st) -> None:
+def remember_inputs(model, st, watch: bool) -> None:
     """Note what this prepare() read, for refresh_after_hook's change tests: for each
     property field the array itself (a handler or FISH writes into it in place, or
-    replaces it), a flat view of it and a copy."""
+    replaces it), a flat view of it and a copy. Only with a fishcall to watch (watch):
+    without one the copies would be memory for nothing (st.props = None)."""
     b = model.balls
     st.model_balls = b
     st.model_ids = b.id
+    st.settings_key = settings_key(model.settings)
+    if not watch:
+        st.props = None
+        return
     st.props = {}
     for name in S.PROPERTY_FIELDS:
         source = getattr(b, name)
@@ -142,7 +147,6 @@ def remember_inputs(model, st) -> None:
         if source.size and not np.shares_memory(view, source):
             view = None                         # not viewable in place: always re-read
         st.props[name] = (source, view, None if view is None else view.copy())
-    st.settings_key = settings_key(model.settings)
 
 
 def inputs_changed(model, st, touched=None) -> bool:
@@ -152,7 +156,7 @@ def inputs_changed(model, st, touched=None) -> bool:
     properties or the walls themselves. touched: the Balls fields the hook fetched
     (state.fields_touched); only those are compared (None: all)."""
     b = model.balls
-    if st.dirty or b is not st.model_balls or b.id is not st.model_ids or b.count != len(st.perm):
+    if st.dirty or st.props is None or b is not st.model_balls or b.id is not st.model_ids or b.count != len(st.perm):
         return True
     for name, (source, view, copy) in st.props.items():
         if touched is not None and name not in touched:

@@ -262,33 +262,33 @@ def check_balls(model) -> None:
             raise PfcError(f"ball {b.id[bad[0]]} has a non-finite {name}")
 
 
-def gather_balls(model, perm, energy: bool) -> BallArrays:
+def gather_balls(model, perm, energy: bool, into: BallArrays | None = None) -> BallArrays:
+    """The engine's ball arrays, in the order perm, from the Model. With `into` (a
+    BallArrays of the same size), written into its arrays instead, one field at a time, so
+    a re-read never holds two copies of the balls."""
     b = model.balls
     n = len(perm)
-    mass = b.mass[perm]
-    inertia = b.inertia[perm]
-    free = np.ascontiguousarray((b.fix[perm] == 0).astype(np.float64))
+    free = np.ascontiguousarray((b.fix[perm] == 0).astype(np.int8))
 
     def take(arr):
         return np.ascontiguousarray(arr[perm], dtype=np.float64)
 
-    return BallArrays(
-        pos=take(b.pos), vel=take(b.vel), spin=take(b.spin), force=take(b.force),
-        moment=take(b.moment), disp=take(b.disp), ref=take(b.pos), radius=take(b.radius),
-        mass=mass, inv_mass=1.0 / mass, inv_inertia=1.0 / inertia,
-        kn=take(b.kn), ks=take(b.ks), fric=take(b.fric), damp=take(b.damp),
-        **hertz_fields(b, perm), free=free,
-        bad=np.zeros((n, 2), np.int64), eacc=np.zeros((n if energy else 1, 6)))
-
-
-def hertz_fields(b, perm) -> dict:
-    """The Hertz-Mindlin per-ball fields, when the layout has them (shear modulus G,
-    Poisson's ratio, the hertz flag as 0.0/1.0)."""
-    if "gmod" not in BallArrays._fields:
-        return {}
-    return dict(gmod=np.ascontiguousarray(b.shear[perm], dtype=np.float64),
-                poiss=np.ascontiguousarray(b.poiss[perm], dtype=np.float64),
-                hertz=np.ascontiguousarray(b.hertz[perm], dtype=np.float64))
+    # a fixed DOF carries no force in the engine (the kick then needs no fixity test)
+    fields = dict(
+        pos=lambda: take(b.pos), vel=lambda: take(b.vel), spin=lambda: take(b.spin),
+        force=lambda: take(b.force) * free[:, :3], moment=lambda: take(b.moment) * free[:, 3:],
+        disp=lambda: take(b.disp), ref=lambda: take(b.pos), radius=lambda: take(b.radius),
+        mass=lambda: take(b.mass), inv_mass=lambda: 1.0 / take(b.mass), inv_inertia=lambda: 1.0 / take(b.inertia),
+        kn=lambda: take(b.kn), ks=lambda: take(b.ks), fric=lambda: take(b.fric), damp=lambda: take(b.damp),
+        # Hertz-Mindlin: shear modulus G, Poisson's ratio, the hertz flag as 0.0/1.0
+        gmod=lambda: take(b.shear), poiss=lambda: take(b.poiss), hertz=lambda: take(b.hertz),
+        free=lambda: free, bad=lambda: np.zeros((n, 2), np.int32),
+        eacc=lambda: np.zeros((n if energy else 1, 6)))
+    if into is None or len(into.radius) != n or into.eacc.shape[0] != (n if energy else 1):
+        return BallArrays(**{name: fields[name]() for name in BallArrays._fields})
+    for name in BallArrays._fields:
+        getattr(into, name)[...] = fields[name]()
+    return into
 
 
 def write_back_balls(model, st, fields=None) -> None:
@@ -314,9 +314,8 @@ def write_back(model, st) -> None:
 # --- lists -------------------------------------------------------------------------
 
 def empty_pairs(n):
-    z = np.zeros(0, np.int64)
-    return PairArrays(ptr=np.zeros(n + 1, np.int64), nbr=z, model=z.copy(), shear=np.zeros((0, 3)),
-                      fs=np.zeros((0, 3)), fn=np.zeros(0), nrm=np.zeros((0, 3)), un=np.zeros(0),
+    return PairArrays(ptr=np.zeros(n + 1, np.int64), nbr=np.zeros(0, np.int32), model=np.zeros(0, np.int8),
+                      shear=np.zeros((0, 3)), fs=np.zeros((0, 3)), fn=np.zeros(0), un=np.zeros(0),
                       span=np.zeros(1, np.int64))
 
 
@@ -325,9 +324,9 @@ def old_pair_histories(st):
     P = st.P
     if P is None or len(P.nbr) == 0:
         return np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros((0, 3))
-    owner = np.repeat(np.arange(len(P.ptr) - 1), np.diff(P.ptr))
     keep = np.flatnonzero(np.any(P.shear != 0.0, axis=1))
-    return owner[keep], P.nbr[keep], P.shear[keep]
+    owner = np.searchsorted(P.ptr, keep, side="right") - 1      # the row of each kept pair
+    return owner, P.nbr[keep].astype(np.int64), P.shear[keep]
 
 
 def old_wall_histories(st):
@@ -339,10 +338,10 @@ def old_wall_histories(st):
     return owner[keep], C.elem[keep], C.shear[keep]
 
 
-def padded_search(search, n, cap, *args):
+def padded_search(search, n, cap, *args, dtype=np.int64):
     """Run a padded-row search, growing the row capacity until nothing overflows."""
     while True:
-        rows = np.empty((n, cap), np.int64)
+        rows = np.empty((n, cap), dtype)
         counts = np.zeros(n, np.int64)
         search(*args, rows, counts)
         need = int(counts.max()) if n else 0
@@ -360,21 +359,26 @@ def rebuild(st, pair_hist, wall_hist, wall_move_reset=True) -> None:
     rmax = float(B.radius.max()) if n else 0.0
     lo, h, dims = nb.cell_grid(B.pos, 2.0 * rmax + st.skin, max(64, 4 * n))
     order = nb.cell_order(B.pos, lo, h, dims)
-    # every per-ball array follows the sort (eacc is (1, 6) while energy is off)
-    B = BallArrays(*[np.ascontiguousarray(arr[order]) if arr.shape[0] == n else arr for arr in B])
+    # every per-ball array follows the sort, in place, one at a time (the peak memory of a
+    # rebuild is one array's copy; eacc is (1, 6) while energy is off); the old lists go
+    # first (their histories are in pair_hist / wall_hist)
+    st.P = st.C = None
+    for arr in B:
+        if arr.shape[0] == n:
+            arr[:] = arr[order]
     B.ref[:] = B.pos
-    st.B = B
     st.perm = st.perm[order]
     st.ids = st.ids[order]
     new_of_old = np.empty(n, np.int64)
     new_of_old[order] = np.arange(n)
     cell, start = nb.cell_starts(B.pos, lo, h, dims)
     (ptr, nbr), st.row_cap = padded_search(nb.find_pairs, n, st.row_cap,
-                                           B.pos, B.radius, st.skin, lo, h, dims, cell, start)
+                                           B.pos, B.radius, st.skin, lo, h, dims, cell, start, dtype=np.int32)
+    del cell, start
     npair = len(nbr)
-    P = PairArrays(ptr=ptr, nbr=nbr, model=np.zeros(npair, np.int64), shear=np.zeros((npair, 3)),
-                   fs=np.zeros((npair, 3)), fn=np.zeros(npair), nrm=np.zeros((npair, 3)),
-                   un=np.full(npair, -1.0), span=nb.pair_span(ptr, nbr))
+    P = PairArrays(ptr=ptr, nbr=nbr, model=np.zeros(npair, np.int8), shear=np.zeros((npair, 3)),
+                   fs=np.zeros((npair, 3)), fn=np.zeros(npair), un=np.full(npair, -1.0),
+                   span=nb.pair_span(ptr, nbr))
     a, b, sh = pair_hist
     if len(a):
         nb.carry_pairs(ptr, nbr, remap(a, new_of_old), remap(b, new_of_old), sh, P.shear, P.un)

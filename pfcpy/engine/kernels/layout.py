@@ -7,20 +7,21 @@ from collections import namedtuple
 
 # Per ball, cell order. pos/vel/spin/force/moment/disp/ref (n,3); radius, mass, inv_mass,
 # inv_inertia, kn, ks, fric, damp, gmod (Hertz shear modulus G, Pa), poiss (Poisson's
-# ratio), hertz (1.0: the ball asks for Hertz-Mindlin) (n,); free (n,6) 1.0 where the DOF is free, 0.0 fixed;
-# bad (n,2) int64 [error code, partner] written by the thread that owns the ball;
+# ratio), hertz (1.0: the ball asks for Hertz-Mindlin) (n,); free (n,6) int8 1 where the DOF is free, 0 fixed;
+# bad (n,2) int32 [error code, partner] written by the thread that owns the ball;
 # eacc (n,6) energy accumulators (columns EACC_*), shape (1,6) when tracking is off.
 BallArrays = namedtuple(
     "BallArrays",
     "pos vel spin force moment disp ref radius mass inv_mass inv_inertia kn ks fric damp gmod poiss hertz "
     "free bad eacc")
 
-# Ball-ball candidate pairs in CSR rows by the lower index a: ptr (n+1,), nbr (p,) = b > a,
-# model (p,) contact-model id; shear (p,3) elastic shear force on b (the history);
-# fs (p,3) total shear force on b (spring + dashpot), fn (p,) normal force on b along nrm,
-# nrm (p,3) unit normal a -> b, un (p,) overlap (-1 when not touching); span (1,): the
-# largest b - a of any pair (the force pass's chunk length, kernels.step).
-PairArrays = namedtuple("PairArrays", "ptr nbr model shear fs fn nrm un span")
+# Ball-ball candidate pairs in CSR rows by the lower index a: ptr (n+1,), nbr (p,) int32 =
+# b > a, model (p,) int8 contact-model id; shear (p,3) elastic shear force on b (the
+# history); fs (p,3) total shear force on b (spring + dashpot), fn (p,) normal force on b
+# along the unit normal a -> b (not stored: the centres give it), un (p,) overlap (-1 when
+# not touching); span (1,): the largest b - a of any pair (the force pass's chunk length,
+# kernels.step). About 70 bytes a pair: the memory of a scene is mostly here.
+PairArrays = namedtuple("PairArrays", "ptr nbr model shear fs fn un span")
 
 # Wall elements (one per face, plane or cone shell): kind (e,) ELEM_*, wall (e,) wall
 # index, face (e,) face number in its wall, vstart (e+1,) into verts (v,3) (polygon

@@ -145,7 +145,7 @@ def compact_rows(rows, counts):
     ptr = np.zeros(n + 1, np.int64)
     for i in range(n):
         ptr[i + 1] = ptr[i] + counts[i]
-    flat = np.empty(ptr[n], np.int64)
+    flat = np.empty(ptr[n], rows.dtype)
     for i in range(n):
         for k in range(counts[i]):
             flat[ptr[i] + k] = rows[i, k]

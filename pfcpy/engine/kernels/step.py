@@ -97,7 +97,27 @@ def kick_rows(B, first, last, dt, gx, gy, gz, nkick, drift, half_skin2, local_on
         alpha = B_damp[i]
         e_body = 0.0
         e_damp = 0.0
-        for _ in range(nkick):
+        if not (local_on or energy_on):
+            # the common case; a fixed DOF has zero force and moment (finish_rows,
+            # state.gather_balls), so it keeps its velocity without a test
+            for c in range(3):
+                v = B_vel[i, c]
+                f = B_force[i, c]
+                for _ in range(nkick):
+                    v = v + f * im * h
+                B_vel[i, c] = v
+            if shear_on:
+                ii = B_inv_inertia[i]
+                for c in range(3):
+                    w = B_spin[i, c]
+                    mc = B_moment[i, c]
+                    for _ in range(nkick):
+                        w = w + mc * ii * h
+                    B_spin[i, c] = w
+            nkick_general = 0
+        else:
+            nkick_general = nkick
+        for _ in range(nkick_general):
             for c in range(3):
                 if B_free[i, c] != 0.0:
                     v = B_vel[i, c]
@@ -155,12 +175,12 @@ def kick_rows(B, first, last, dt, gx, gy, gz, nkick, drift, half_skin2, local_on
 def bonded_pair(B, P, D, k, p, a, b, dt, beta_n, beta_s, overlap_limit, shear_on, viscous_on,
                 notension, status):
     """Pair p (a < b) carrying bond k: its contact (a contact bond acts at any gap) and its
-    parallel bond. Stores the pair (history, force, normal) and returns (bond moment on B
-    (mx, my, mz), e_fric, e_visc). A contact bond that breaks makes the pair a linear slip
+    parallel bond. Stores the pair (history, force) and returns (unit normal A -> B, bond
+    moment on B (mx, my, mz), e_fric, e_visc). A contact bond that breaks makes the pair a linear slip
     contact at once (PFC)."""
     B_gmod, B_poiss, B_bad, B_fric = B.gmod, B.poiss, B.bad, B.fric
     B_kn, B_ks, B_mass, B_pos, B_radius, B_spin, B_vel = B.kn, B.ks, B.mass, B.pos, B.radius, B.spin, B.vel
-    P_fn, P_fs, P_model, P_nrm, P_shear, P_un = P.fn, P.fs, P.model, P.nrm, P.shear, P.un
+    P_fn, P_fs, P_model, P_shear, P_un = P.fn, P.fs, P.model, P.shear, P.un
     dx, dy, dz = B_pos[b, 0] - B_pos[a, 0], B_pos[b, 1] - B_pos[a, 1], B_pos[b, 2] - B_pos[a, 2]
     ra, rb = B_radius[a], B_radius[b]
     rsum = ra + rb
@@ -172,7 +192,7 @@ def bonded_pair(B, P, D, k, p, a, b, dt, beta_n, beta_s, overlap_limit, shear_on
         P_fn[p] = 0.0
         P_fs[p, 0] = P_fs[p, 1] = P_fs[p, 2] = 0.0
         P_un[p] = -1.0
-        return 0.0, 0.0, 0.0, 0.0, 0.0
+        return 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     nx, ny, nz = dx / d, dy / d, dz / d
     un = rsum - d
     if un > overlap_limit * min(ra, rb):
@@ -239,24 +259,22 @@ def bonded_pair(B, P, D, k, p, a, b, dt, beta_n, beta_s, overlap_limit, shear_on
     P_un[p] = un
     P_fs[p, 0], P_fs[p, 1], P_fs[p, 2] = fsx, fsy, fsz
     P_fn[p] = fn
-    P_nrm[p, 0], P_nrm[p, 1], P_nrm[p, 2] = nx, ny, nz
-    return bmx, bmy, bmz, e_fric, e_visc
+    return nx, ny, nz, bmx, bmy, bmz, e_fric, e_visc
 
 
 @jit
 def pair_rows(B, P, D, first, last, dt, beta_n, beta_s, overlap_limit, shear_on, viscous_on, notension,
               energy_on, bonds_on, status):
     """Every candidate pair of the lower balls first..last-1, each computed once: its
-    contact law at the present positions and v(t+dt/2), its history, force and normal
-    stored on the pair, its force and moment added to both balls' accumulators (B.force,
+    contact law at the present positions and v(t+dt/2), its history and force stored on
+    the pair, its force and moment added to both balls' accumulators (B.force,
     B.moment; F on B, -F on A). Writes balls first..last-1 and the balls their pairs reach
     (run_steps keeps concurrent calls apart). dt: the step of the shear increments and
     dissipation (0: forces at the present state, nothing advanced)."""
     B_bad, B_eacc, B_force, B_fric, B_gmod, B_kn, B_ks = B.bad, B.eacc, B.force, B.fric, B.gmod, B.kn, B.ks
     B_mass, B_moment, B_poiss, B_pos, B_radius, B_spin, B_vel = (
         B.mass, B.moment, B.poiss, B.pos, B.radius, B.spin, B.vel)
-    P_fn, P_fs, P_model, P_nbr, P_nrm, P_ptr, P_shear, P_un = (
-        P.fn, P.fs, P.model, P.nbr, P.nrm, P.ptr, P.shear, P.un)
+    P_fn, P_fs, P_model, P_nbr, P_ptr, P_shear, P_un = P.fn, P.fs, P.model, P.nbr, P.ptr, P.shear, P.un
     D_of_pair, D_cb_on, D_pb_on = D.of_pair, D.cb_on, D.pb_on
     for a in range(first, last):
         xa, ya, za = B_pos[a, 0], B_pos[a, 1], B_pos[a, 2]
@@ -270,13 +288,12 @@ def pair_rows(B, P, D, first, last, dt, beta_n, beta_s, overlap_limit, shear_on,
             bmx = bmy = bmz = 0.0
             k = D_of_pair[p] if bonds_on else -1
             if k >= 0 and (D_cb_on[k] != 0 or D_pb_on[k] != 0):
-                bmx, bmy, bmz, e_fric, e_visc = bonded_pair(
+                nx, ny, nz, bmx, bmy, bmz, e_fric, e_visc = bonded_pair(
                     B, P, D, k, p, a, b, dt, beta_n, beta_s, overlap_limit, shear_on, viscous_on, notension, status)
                 fn = P_fn[p]
                 un = P_un[p]
                 if fn == 0.0 and un < 0.0:
                     continue
-                nx, ny, nz = P_nrm[p, 0], P_nrm[p, 1], P_nrm[p, 2]
                 fsx, fsy, fsz = P_fs[p, 0], P_fs[p, 1], P_fs[p, 2]
             else:
                 dx, dy, dz = B_pos[b, 0] - xa, B_pos[b, 1] - ya, B_pos[b, 2] - za
@@ -304,7 +321,8 @@ def pair_rows(B, P, D, first, last, dt, beta_n, beta_s, overlap_limit, shear_on,
                     B_bad[a, 0] = ERR_OVERLAP
                     B_bad[a, 1] = b
                     status[ST_ERROR] = 1
-                if not has_stiffness(model, kn1, kn2, B_gmod[a], B_gmod[b]):
+                kn = series(kn1, kn2)
+                if not (kn > 0.0 if model == MODEL_LINEAR else has_stiffness(model, kn1, kn2, B_gmod[a], B_gmod[b])):
                     B_bad[a, 0] = ERR_NO_STIFFNESS
                     B_bad[a, 1] = b
                     status[ST_ERROR] = 1
@@ -313,7 +331,7 @@ def pair_rows(B, P, D, first, last, dt, beta_n, beta_s, overlap_limit, shear_on,
                 ma, mb = B_mass[a], B_mass[b]
                 fn, fsx, fsy, fsz, shx, shy, shz, e_fric, e_visc, code = contact_force(
                     model, nx, ny, nz, un, P_un[p], vx, vy, vz, P_shear[p, 0], P_shear[p, 1], P_shear[p, 2],
-                    series(kn1, kn2), series(B_ks[a], B_ks[b]), B_gmod[a], B_poiss[a], B_gmod[b], B_poiss[b],
+                    kn, series(B_ks[a], B_ks[b]), B_gmod[a], B_poiss[a], B_gmod[b], B_poiss[b],
                     ra * rb / rsum, min(B_fric[a], B_fric[b]), ma * mb / (ma + mb), dt, beta_n, beta_s,
                     math.inf, math.inf, shear_on, viscous_on, notension, energy_on)
                 if code == LAW_UNKNOWN:
@@ -324,7 +342,6 @@ def pair_rows(B, P, D, first, last, dt, beta_n, beta_s, overlap_limit, shear_on,
                 P_un[p] = un
                 P_fs[p, 0], P_fs[p, 1], P_fs[p, 2] = fsx, fsy, fsz
                 P_fn[p] = fn
-                P_nrm[p, 0], P_nrm[p, 1], P_nrm[p, 2] = nx, ny, nz
             e_fric_a += e_fric
             e_visc_a += e_visc
             fx, fy, fz = fn * nx + fsx, fn * ny + fsy, fn * nz + fsz       # on B; A feels -F
