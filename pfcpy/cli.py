@@ -34,10 +34,12 @@ def _threads(value: str) -> int:
 
 
 def _apply_threads(n: int | None) -> None:
-    """Cap the engine's thread pool before numba is first imported (it reads the variable
-    once, at import)."""
+    """Before the engine is first imported: cap its thread pool (numba reads the variable
+    once, at import) and keep its large arrays mapped (pfcpy.engine.allocator)."""
     if n:
         os.environ["NUMBA_NUM_THREADS"] = str(n)
+    from pfcpy.engine.allocator import keep_large_arrays_mapped
+    keep_large_arrays_mapped()
 
 
 def run_command(args) -> int:

@@ -10,7 +10,9 @@ ball and wall kn = 2000, ks = 571.43 (contact values 1000 and 285.7 in series), 
 viscous normal damping ratio 0.2154 (PFC has one ratio for all contacts, so ball-wall
 contacts get sqrt(2) times LIGGGHTS' constant c_n there: the cost is the same); no
 local damping; the normal force clamped at >= 0 (Settings.viscous_notension, as
-LIGGGHTS' limitForce); dt = 1e-5 fixed. From bed_N.txt: 1000 untimed steps (500 for N >= 50k),
+LIGGGHTS' limitForce); dt = 1e-5 fixed.
+Memory: peak resident size (ru_maxrss) above the process after a 100-ball warm-up of the
+same scene has loaded the kernels (a fixed cost), divided by N; the total peak / N too. From bed_N.txt: 1000 untimed steps (500 for N >= 50k),
 then 5000 timed steps (2000). Figure: N x timed steps / loop seconds.
 """
 from __future__ import annotations
@@ -39,9 +41,15 @@ def rss_kb() -> int:
 
 def build_scene(bed_file, box_file):
     import numpy as np
-    from pfcpy.model import Model, Wall
     data = np.loadtxt(bed_file)
-    lx, ly, _ = [float(v) for v in open(box_file).read().split()]
+    box = [float(v) for v in open(box_file).read().split()]
+    return build_scene_arrays(data, box)
+
+
+def build_scene_arrays(data, box):
+    import numpy as np
+    from pfcpy.model import Model, Wall
+    lx, ly = box[0], box[1]
     m = Model()
     n = len(data)
     m.balls.add(id=np.arange(1, n + 1), pos=data[:, :3], vel=data[:, 3:6], radius=1e-3, density=2500.0,
@@ -59,8 +67,24 @@ def build_scene(bed_file, box_file):
     return m
 
 
+def warm_up(engine):
+    """Load every kernel of the scene (the Numba runtime and machine code, a fixed ~60 MiB
+    that does not grow with N) on 100 balls of the same scene, so that the memory measured
+    after it is what the N balls cost."""
+    import numpy as np
+    from pfcpy.model import Model
+    m = build_scene_arrays(np.c_[np.indices((5, 5, 4)).reshape(3, -1).T * 2.2e-3 + 1e-3, np.zeros((100, 3))],
+                           (11e-3, 11e-3, 9e-3))
+    engine.cycle(m, 20)
+    del m, Model
+
+
 def one(n, threads, bed_file):
     from pfcpy import engine
+    from pfcpy.engine.allocator import keep_large_arrays_mapped
+    keep_large_arrays_mapped()              # as `pfcpy run` does
+    start = rss_kb()
+    warm_up(engine)
     base = rss_kb()
     box = bed_file.replace("bed_", "box_")
     m = build_scene(bed_file, box)
@@ -76,7 +100,7 @@ def one(n, threads, bed_file):
     return dict(n=n, threads=threads, steps=timed, seconds=sec, rate=n * timed / sec,
                 contacts_per_ball=2.0 * len(c) / n - (c.b < 0).sum() / n,
                 contacts_total=len(c), rebuilds=m.engine_state.rebuilds - rebuilds0,
-                peak_kb=peak, base_kb=base, per_ball_total=peak * 1024 / n,
+                peak_kb=peak, base_kb=base, start_kb=start, per_ball_total=peak * 1024 / n,
                 per_ball_scene=(peak - base) * 1024 / n, zmax=float(m.balls.pos[:, 2].max()))
 
 
@@ -147,7 +171,8 @@ def main():
                     f"({r['seconds']:.2f} s for {r['steps']} steps, {r['rebuilds']} rebuilds) "
                     f"contacts/ball={r['contacts_per_ball']:.2f} "
                     f"peak={r['peak_kb'] / 1024:.0f} MiB: {r['per_ball_total']:.0f} B/ball total, "
-                    f"{r['per_ball_scene']:.0f} B/ball above the bare process")
+                    f"{r['per_ball_scene']:.0f} B/ball above the process with its kernels loaded "
+                    f"({(r['base_kb'] - r['start_kb']) / 1024:.0f} MiB)")
             if not args.no_liggghts:
                 lg_rate = liggghts(args.lg, n, t)
                 line += f"\nLIGGGHTS N={n} ranks={t} particle_steps_per_s={lg_rate:.4g}  " \

@@ -105,6 +105,7 @@ def prepare(model, hooks=None):
             S.rebuild(st, S.old_pair_histories(st), S.old_wall_histories(st))
             st.status[ST_FORCES] = 0
     set_parameters(model, st, feats)
+    share_shear_force(st, feats.bonds or (feats.viscous and model.settings.viscous_shear > 0.0))
     dt_crit = critical_timestep(st, feats.shear)
     dt, warning = choose_timestep(model.settings, dt_crit)
     check_stiffness(st)
@@ -121,6 +122,16 @@ def prepare(model, hooks=None):
         else:
             model.stats["warning"] = warning
     return st, feats
+
+
+def share_shear_force(st, separate: bool) -> None:
+    """Give the pairs their own total-shear-force array only when it can differ from the
+    spring's (a shear dashpot, a parallel bond); otherwise P.fs is P.shear (the laws then
+    return the same force for both, and a pair costs 24 bytes less)."""
+    if separate == st.fs_separate or st.P is None:
+        return
+    st.fs_separate = separate
+    st.P = st.P._replace(fs=st.P.shear.copy() if separate else st.P.shear)
 
 
 def settings_key(settings) -> tuple:
@@ -237,7 +248,8 @@ def fresh_rebuild(model, st, W_new, keys, wall_ids, feats):
         k = np.clip(np.searchsorted(sorted_ids, ids), 0, n - 1)
         return np.where(sorted_ids[k] == ids, order[k], -1).astype(np.int64)
 
-    pair_hist = (index_of_ids(old_ids[pa]), index_of_ids(old_ids[pb]), psh) if len(pa) else (pa, pb, psh)
+    pair_hist = (index_of_ids(old_ids[pa]).astype(np.int32), index_of_ids(old_ids[pb]).astype(np.int32), psh) \
+        if len(pa) else (pa, pb, psh)
     elem_of_key = {key: e for e, key in enumerate(keys)}
     wall_hist = (index_of_ids(old_ids[wi]),
                  np.array([elem_of_key.get(old_keys[e], -1) for e in we], np.int64), wsh) \

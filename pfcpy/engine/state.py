@@ -53,6 +53,9 @@ class EngineState:
         self.energy = np.zeros(6)                # flushed accumulators (EACC_* columns)
         self.dirty = True
         self.rebuilds = 0
+        # P.fs is its own array only when a contact's shear force can differ from its
+        # spring force (a shear dashpot or a bond); otherwise it is P.shear itself
+        self.fs_separate = True
         self.row_cap = ROW_START
         self.wall_row_cap = 4
         # what the last prepare() read from the Model, so the re-read after a fishcall
@@ -323,10 +326,10 @@ def old_pair_histories(st):
     """(a, b, shear) of the pairs with a shear history, in the state's current numbering."""
     P = st.P
     if P is None or len(P.nbr) == 0:
-        return np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros((0, 3))
+        return np.zeros(0, np.int32), np.zeros(0, np.int32), np.zeros((0, 3))
     keep = np.flatnonzero(np.any(P.shear != 0.0, axis=1))
-    owner = np.searchsorted(P.ptr, keep, side="right") - 1      # the row of each kept pair
-    return owner, P.nbr[keep].astype(np.int64), P.shear[keep]
+    owner = (np.searchsorted(P.ptr, keep, side="right") - 1).astype(np.int32)     # each kept pair's row
+    return owner, P.nbr[keep], P.shear[keep]
 
 
 def old_wall_histories(st):
@@ -376,12 +379,13 @@ def rebuild(st, pair_hist, wall_hist, wall_move_reset=True) -> None:
                                            B.pos, B.radius, st.skin, lo, h, dims, cell, start, dtype=np.int32)
     del cell, start
     npair = len(nbr)
-    P = PairArrays(ptr=ptr, nbr=nbr, model=np.zeros(npair, np.int8), shear=np.zeros((npair, 3)),
-                   fs=np.zeros((npair, 3)), fn=np.zeros(npair), un=np.full(npair, -1.0),
-                   span=nb.pair_span(ptr, nbr))
+    shear = np.zeros((npair, 3))
+    P = PairArrays(ptr=ptr, nbr=nbr, model=np.zeros(npair, np.int8), shear=shear,
+                   fs=np.zeros((npair, 3)) if st.fs_separate else shear, fn=np.zeros(npair),
+                   un=np.full(npair, -1.0), span=nb.pair_span(ptr, nbr))
     a, b, sh = pair_hist
     if len(a):
-        nb.carry_pairs(ptr, nbr, remap(a, new_of_old), remap(b, new_of_old), sh, P.shear, P.un)
+        nb.carry_pairs(ptr, nbr, a, b, new_of_old, sh, P.shear, P.un)
     st.P = P
     attach_bonds(st)        # the pairs' contact models, and the bonds onto their pairs
     W = st.W

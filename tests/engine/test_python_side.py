@@ -369,3 +369,40 @@ def test_cli_threads_option(tmp_path):
     assert ok.returncode == 0, ok.stderr
     bad = subprocess.run(cli + ["run", str(deck), "--threads", "0"], capture_output=True, text=True, timeout=120)
     assert bad.returncode == 2 and "at least 1" in bad.stderr
+
+
+# --- the pairs' total shear force shares the spring's array unless it can differ ------
+
+def test_shear_dashpot_toggled_between_cycles_keeps_the_spring_history():
+    """Two fixed balls pressed 0.1 R together, the upper one driven sideways at v: the
+    shear spring grows by k_s v dt a step (sticking, mu large). With a shear dashpot the
+    contact's shear force is spring - c_s v_s, c_s = 2 beta_s sqrt(m_eff k_s); without
+    one it is the spring force, and P.fs is then P.shear itself (no array for nothing)."""
+    r, v, dt = 1e-3, 1e-3, 1e-7
+    m = model_with_balls([[0, 0, 0], [0, 0, 1.9e-3]], radius=r, kn=1e4, ks=1e4, fric=10.0,
+                         vel=np.array([[0.0, 0.0, 0.0], [v, 0.0, 0.0]]),
+                         dt_mode="fixed", dt_value=dt, viscous_shear=0.3)
+    m.balls.fix[:] = 1
+    engine.cycle(m, 10)
+    st = m.engine_state
+    ks_c = 0.5e4                                   # 1e4 and 1e4 in series
+    spring = np.linalg.norm(st.P.shear[0])
+    # 10 increments of k_s v dt; the normal turns by v dt / d per step (1e-7 rad), so the
+    # projected velocity equals v to 1e-12 and the sum is exact to round-off (1e-9)
+    assert spring == pytest.approx(10 * ks_c * v * dt, rel=1e-9)
+    meff = 0.5 * m.balls.mass[0]
+    dashpot = 2 * 0.3 * math.sqrt(meff * ks_c) * v
+    c = engine.contacts(m)
+    assert np.linalg.norm(c.fs[0]) == pytest.approx(spring + dashpot, rel=1e-9)
+    assert st.P.fs is not st.P.shear
+    m.settings.viscous_shear = 0.0
+    engine.cycle(m, 5)
+    st = m.engine_state
+    assert st.P.fs is st.P.shear
+    spring = np.linalg.norm(st.P.shear[0])
+    assert spring == pytest.approx(15 * ks_c * v * dt, rel=1e-9)      # the history went on
+    assert np.linalg.norm(engine.contacts(m).fs[0]) == pytest.approx(spring, rel=1e-12)
+    m.settings.viscous_shear = 0.3                    # and back: its own array again
+    engine.cycle(m, 1)
+    assert m.engine_state.P.fs is not m.engine_state.P.shear
+    assert np.linalg.norm(engine.contacts(m).fs[0]) == pytest.approx(16 * ks_c * v * dt + dashpot, rel=1e-9)

@@ -163,17 +163,17 @@ def pair_span(ptr, nbr):
 
 
 @jit
-def carry_pairs(ptr, nbr, old_a, old_b, old_shear, shear, un):
-    """Put the old shear histories (old_a, old_b already in the new numbering, -1 for a
-    ball that is gone) into the new pair list; a pair whose ends swapped order has its
+def carry_pairs(ptr, nbr, old_a, old_b, new_of_old, old_shear, shear, un):
+    """Put the old shear histories (old_a, old_b in the old numbering, -1 for a ball that
+    is gone; new_of_old[i] the new index of old ball i) into the new pair list; a pair whose ends swapped order has its
     force on B become the force on A, so the vector changes sign. Carried pairs are
     marked touching (un = 0) so the next step clears them if they no longer touch.
     Returns how many histories found their pair."""
     found = 0
     for k in range(old_a.shape[0]):
-        a, b = old_a[k], old_b[k]
-        if a < 0 or b < 0:
+        if old_a[k] < 0 or old_b[k] < 0:
             continue
+        a, b = new_of_old[old_a[k]], new_of_old[old_b[k]]
         s = 1.0
         if b < a:
             a, b = b, a
