@@ -4,6 +4,7 @@ LIGGGHTS run in the same sitting from the same settled bed.
 usage: python scripts/bench_throughput.py [--lg /tmp/lg] [--sizes 10000 100000 200000]
                                           [--threads 1 2] [--no-liggghts]
        python scripts/bench_throughput.py --one N THREADS BEDFILE   (one run, prints JSON)
+       python scripts/bench_throughput.py --features BEDFILE    (a scene pays only for what it uses)
 
 Scene (README): r = 1 mm, rho = 2500, g = 9.81 down, an open box of 5 infinite planes;
 ball and wall kn = 2000, ks = 571.43 (contact values 1000 and 285.7 in series), fric 0.5;
@@ -104,6 +105,47 @@ def one(n, threads, bed_file):
                 per_ball_scene=(peak - base) * 1024 / n, zmax=float(m.balls.pos[:, 2].max()))
 
 
+VARIANTS = {
+    # name: what to change in the reference scene
+    "reference scene": {},
+    "+ energy tracking": {"energy": True},
+    "no walls": {"walls": False},
+    "no friction (no shear, no rotation)": {"fric": 0.0},
+    "no viscous damping": {"viscous_normal": 0.0},
+    "no gravity": {"gravity": False},
+    "none of them": {"walls": False, "fric": 0.0, "viscous_normal": 0.0, "gravity": False},
+}
+
+
+def features(bed, steps=600):
+    """A scene pays only for what it uses: the reference bed with one physics feature
+    taken away at a time; each row prints the passes the cycle ran (engine.features), the
+    rate and the contacts left (without walls or gravity the bed spreads and loses
+    contacts, which also makes it faster). Same bed and steps for every row, one thread."""
+    import numpy as np
+    from pfcpy import engine
+    engine.set_threads(1)
+    for name, change in VARIANTS.items():
+        m = build_scene(bed, bed.replace("bed_", "box_"))
+        if change.get("walls") is False:
+            m.walls.clear()
+        if "fric" in change:
+            m.balls.fric[:] = change["fric"]
+        if "viscous_normal" in change:
+            m.settings.viscous_normal = change["viscous_normal"]
+        if change.get("gravity") is False:
+            m.settings.gravity = np.zeros(3)
+        if change.get("energy"):
+            m.settings.energy = True
+        engine.cycle(m, 100)
+        t0 = time.perf_counter()
+        engine.cycle(m, steps)
+        rate = m.balls.count * steps / (time.perf_counter() - t0)
+        per_ball = m.stats["contacts"] / m.balls.count
+        print(f"{name:38s} {rate / 1e6:6.2f} M particle-steps/s  {per_ball:4.2f} contacts/ball at the end  "
+              f"passes: {engine.features_of(m).describe()}", flush=True)
+
+
 def run_one_subprocess(n, threads, bed):
     out = subprocess.run([sys.executable, __file__, "--one", str(n), str(threads), bed],
                          capture_output=True, text=True, check=True)
@@ -151,7 +193,11 @@ def main():
     ap.add_argument("--sizes", nargs="*", type=int, default=[10000, 100000, 200000])
     ap.add_argument("--threads", nargs="*", type=int, default=[1, 2])
     ap.add_argument("--no-liggghts", action="store_true")
+    ap.add_argument("--features", metavar="BEDFILE", help="only the table of scene variants (features)")
     args = ap.parse_args()
+    if args.features:
+        features(args.features)
+        return
     if args.one:
         n, threads, bed = int(args.one[0]), int(args.one[1]), args.one[2]
         print(json.dumps(one(n, threads, bed)))
