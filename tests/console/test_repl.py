@@ -125,11 +125,14 @@ def test_ctrl_c_stops_a_running_command_at_a_consistent_step(repl_session, conso
             if step == 9:
                 os.kill(os.getpid(), signal.SIGINT)
     monkeypatch.setitem(registry.HANDLERS, "cycle", fake_cycle)
+    # the handler the REPL found (Python's default; SIG_IGN when the tests were started
+    # in the background by a non-interactive shell): it must be put back as it was
+    before = signal.getsignal(signal.SIGINT)
     type_into(repl_session, "cycle 100000" + ENTER + "title 'after'" + ENTER + CTRL_D, tmp_path)
     assert repl_session.model.step == 10
     assert "interrupted by Ctrl-C during 'cycle' at step 10" in console.getvalue()
     assert repl_session.model.title == "after"
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    assert signal.getsignal(signal.SIGINT) is before
 
 
 def completions(text):
