@@ -68,16 +68,21 @@ def build_scene_arrays(data, box):
     return m
 
 
-def warm_up(engine):
-    """Load every kernel of the scene (the Numba runtime and machine code, a fixed ~60 MiB
-    that does not grow with N) on 100 balls of the same scene, so that the memory measured
-    after it is what the N balls cost."""
+def warm_up(engine, threads):
+    """Load every kernel of the scene and start the thread pool (the Numba runtime, machine
+    code and thread stacks: a fixed ~60 MiB that does not grow with N) on 100 balls of the
+    same scene, so that the memory measured after it is what the N balls cost."""
+    import importlib
     import numpy as np
-    from pfcpy.model import Model
+    cycle = importlib.import_module("pfcpy.engine.cycle")    # (the package exports a function of that name)
     m = build_scene_arrays(np.c_[np.indices((5, 5, 4)).reshape(3, -1).T * 2.2e-3 + 1e-3, np.zeros((100, 3))],
                            (11e-3, 11e-3, 9e-3))
-    engine.cycle(m, 20)
-    del m, Model
+    small, cycle.SMALL_SCENE = cycle.SMALL_SCENE, 0       # on `threads` threads, as the run
+    try:
+        engine.set_threads(threads)
+        engine.cycle(m, 20)
+    finally:
+        cycle.SMALL_SCENE = small
 
 
 def one(n, threads, bed_file):
@@ -85,7 +90,7 @@ def one(n, threads, bed_file):
     from pfcpy.engine.allocator import keep_large_arrays_mapped
     keep_large_arrays_mapped()              # as `pfcpy run` does
     start = rss_kb()
-    warm_up(engine)
+    warm_up(engine, threads)
     base = rss_kb()
     box = bed_file.replace("bed_", "box_")
     m = build_scene(bed_file, box)
