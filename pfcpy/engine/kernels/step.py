@@ -80,6 +80,18 @@ def half_kick(v, f, alpha, inv_m, h, local_on):
     return v + (f + fd) * inv_m * h, fd
 
 
+@jit(inline="always")
+def plain_kicks(rate, load, i, inv, h, nkick):
+    """nkick undamped half-kicks of row i: rate += load inv h each (v and F/m, or w and M/I);
+    the same arithmetic as half_kick without damping, so finish_rows' prediction is exact."""
+    for c in range(3):
+        x = rate[i, c]
+        f = load[i, c]
+        for _ in range(nkick):
+            x = x + f * inv * h
+        rate[i, c] = x
+
+
 @jit
 def kick_rows(B, first, last, dt, gx, gy, gz, nkick, drift, half_skin2, local_on, shear_on, gravity_on,
               energy_on, status):
@@ -100,21 +112,10 @@ def kick_rows(B, first, last, dt, gx, gy, gz, nkick, drift, half_skin2, local_on
         if not (local_on or energy_on):
             # the common case; a fixed DOF has zero force and moment (finish_rows,
             # state.gather_balls), so it keeps its velocity without a test
-            for c in range(3):
-                v = B_vel[i, c]
-                f = B_force[i, c]
-                for _ in range(nkick):
-                    v = v + f * im * h
-                B_vel[i, c] = v
+            plain_kicks(B_vel, B_force, i, im, h, nkick)
             if shear_on:
-                ii = B_inv_inertia[i]
-                for c in range(3):
-                    w = B_spin[i, c]
-                    mc = B_moment[i, c]
-                    for _ in range(nkick):
-                        w = w + mc * ii * h
-                    B_spin[i, c] = w
-            nkick_general = 0
+                plain_kicks(B_spin, B_moment, i, B_inv_inertia[i], h, nkick)
+            nkick_general = 0          # done: skip the general loop below
         else:
             nkick_general = nkick
         for _ in range(nkick_general):
