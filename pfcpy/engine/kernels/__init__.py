@@ -8,6 +8,12 @@ from __future__ import annotations
 
 import numba
 
+# Thread pool: OpenMP first. Measured here (2 cores): entering a prange loop costs ~3 us
+# under the omp layer against ~36 us under tbb and ~155 us under workqueue, and a step
+# enters four or five of them (scripts/bench_throughput.py, 10k balls: a tenth of a step).
+# Numba falls back along the list where a layer is missing. Set before any parallel call.
+numba.config.THREADING_LAYER_PRIORITY = ["omp", "tbb", "workqueue"]
+
 
 
 def jit(fn=None, **options):
