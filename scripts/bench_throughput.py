@@ -2,7 +2,7 @@
 LIGGGHTS run in the same sitting from the same settled bed.
 
 usage: python scripts/bench_throughput.py [--lg /tmp/lg] [--sizes 10000 100000 200000]
-                                          [--threads 1 2] [--no-liggghts]
+                                          [--threads 1 2] [--no-liggghts] [--repeat K]
        python scripts/bench_throughput.py --one N THREADS BEDFILE   (one run, prints JSON)
        python scripts/bench_throughput.py --features BEDFILE    (a scene pays only for what it uses)
 
@@ -198,6 +198,7 @@ def main():
     ap.add_argument("--sizes", nargs="*", type=int, default=[10000, 100000, 200000])
     ap.add_argument("--threads", nargs="*", type=int, default=[1, 2])
     ap.add_argument("--no-liggghts", action="store_true")
+    ap.add_argument("--repeat", type=int, default=1, help="runs of each code per case, interleaved; best counts")
     ap.add_argument("--features", metavar="BEDFILE", help="only the table of scene variants (features)")
     args = ap.parse_args()
     if args.features:
@@ -217,17 +218,28 @@ def main():
                 continue
             liggghts(args.lg, n, 1)
         for t in args.threads:
-            r = run_one_subprocess(n, t, bed)
+            # interleaved, best of --repeat for each code: on a shared machine the rate of
+            # either moves by 10-20 % between minutes, so one run each can mislead
+            runs, lg_rates = [], []
+            for _ in range(args.repeat):
+                runs.append(run_one_subprocess(n, t, bed))
+                if not args.no_liggghts:
+                    lg_rates.append(liggghts(args.lg, n, t))
+            r = max(runs, key=lambda x: x["rate"])
             line = (f"pfcpy    N={n} threads={t} particle_steps_per_s={r['rate']:.4g} "
                     f"({r['seconds']:.2f} s for {r['steps']} steps, {r['rebuilds']} rebuilds) "
                     f"contacts/ball={r['contacts_per_ball']:.2f} "
                     f"peak={r['peak_kb'] / 1024:.0f} MiB: {r['per_ball_total']:.0f} B/ball total, "
                     f"{r['per_ball_scene']:.0f} B/ball above the process with its kernels loaded "
                     f"({(r['base_kb'] - r['start_kb']) / 1024:.0f} MiB)")
+            if args.repeat > 1:
+                line += f" (best of {args.repeat}: " + ", ".join(f"{x['rate']:.4g}" for x in runs) + ")"
             if not args.no_liggghts:
-                lg_rate = liggghts(args.lg, n, t)
-                line += f"\nLIGGGHTS N={n} ranks={t} particle_steps_per_s={lg_rate:.4g}  " \
-                        f"ratio pfcpy/LIGGGHTS = {r['rate'] / lg_rate:.2f}"
+                lg_rate = max(lg_rates)
+                line += f"\nLIGGGHTS N={n} ranks={t} particle_steps_per_s={lg_rate:.4g}"
+                if args.repeat > 1:
+                    line += f" (best of {args.repeat}: " + ", ".join(f"{x:.4g}" for x in lg_rates) + ")"
+                line += f"  ratio pfcpy/LIGGGHTS = {r['rate'] / lg_rate:.2f}"
             print(line, flush=True)
 
 
