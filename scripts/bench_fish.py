@@ -135,14 +135,17 @@ def bench_ball_loops(n_side=22):
     s.close()
 
 
+# the cycling benchmarks' scene: 1000 balls over a floor
+SCENE_1000 = ("gen x=(0,10) y=(0,10) z=(0,10) rad=(0.4,0.4) id=(1,1000) tries=100000\n"
+              "prop dens=1000 kn=1e6 ks=1e6\n"
+              "wall id=1 face (0,0,0) (10,0,0) (10,10,0) (0,10,0) kn=1e6\n")
+
+
 def bench_cycle_with_fishcall(steps=200):
     results = {}
     for with_call in (False, True):
         s = session()
-        s.run_text("gen x=(0,10) y=(0,10) z=(0,10) rad=(0.4,0.4) id=(1,1000) tries=100000\n"
-                   "prop dens=1000 kn=1e6 ks=1e6\n"
-                   "wall id=1 face (0,0,0) (10,0,0) (10,10,0) (0,10,0) kn=1e6\n"
-                   "set gravity 0 0 -9.81\n" + SERVO.split("def servo")[0].split("\n", 3)[3]
+        s.run_text(SCENE_1000 + "set gravity 0 0 -9.81\n" + SERVO.split("def servo")[0].split("\n", 3)[3]
                    + "def tick\n  count = count + 1\nend\n", file="cyc.dat")
         if with_call:
             s.run_text("set fishcall 0 @tick\n")
@@ -161,10 +164,7 @@ def bench_fishcall_overhead(steps=400, rounds=9):
     sessions = {}
     for with_call in (False, True):
         s = session()
-        s.run_text("gen x=(0,10) y=(0,10) z=(0,10) rad=(0.4,0.4) id=(1,1000) tries=100000\n"
-                   "prop dens=1000 kn=1e6 ks=1e6\n"
-                   "wall id=1 face (0,0,0) (10,0,0) (10,10,0) (0,10,0) kn=1e6\n"
-                   "def tick\n  count = count + 1\nend\n"
+        s.run_text(SCENE_1000 + "def tick\n  count = count + 1\nend\n"
                    + ("set fishcall 0 @tick\n" if with_call else "") + "cycle 10\n", file="rest.dat")
         sessions[with_call] = s
     best_cpu = {False: float("inf"), True: float("inf")}

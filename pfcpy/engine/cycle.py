@@ -95,11 +95,9 @@ def prepare(model, hooks=None):
                  or not np.array_equal(W_new.verts, st.W.verts)
                  or not np.array_equal(W_new.normal, st.W.normal)
                  or not np.array_equal(W_new.rad, st.W.rad))
-        ref = st.B.ref.copy()
         W_new.move[:] = st.W.move
         W_new.reach[:] = st.W.reach
         st.B = S.gather_balls(model, st.perm, feats.energy, into=st.B)
-        st.B.ref[:] = ref
         st.W = W_new
         if moved:
             S.rebuild(st, S.old_pair_histories(st), S.old_wall_histories(st))
@@ -128,9 +126,8 @@ def share_shear_force(st, separate: bool) -> None:
     """Give the pairs their own total-shear-force array only when it can differ from the
     spring's (a shear dashpot, a parallel bond); otherwise P.fs is P.shear (the laws then
     return the same force for both, and a pair costs 24 bytes less)."""
-    if separate == st.fs_separate or st.P is None:
+    if st.P is None or separate == (st.P.fs is not st.P.shear):
         return
-    st.fs_separate = separate
     st.P = st.P._replace(fs=st.P.shear.copy() if separate else st.P.shear)
 
 

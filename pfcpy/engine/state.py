@@ -18,9 +18,7 @@ from pfcpy.engine.kernels import neighbours as nb
 from pfcpy.engine.kernels.transfer import scatter_moving, scatter_rows
 from pfcpy.model.balls import Balls
 from pfcpy.engine.kernels.layout import (
-    ELEM_CONE, ELEM_FACE, ELEM_PLANE, FLG_ENERGY, FLG_GRAVITY, FLG_LOCAL_DAMP, FLG_SHEAR,
-    FLG_VISCOUS, FLG_WALLS, FLG_WALLS_MOVE, N_FLG, N_PRM, N_ST, PRM_BETA_N, PRM_BETA_S,
-    PRM_DT, PRM_GX, PRM_GY, PRM_GZ, PRM_HALF_SKIN, PRM_OVERLAP, BallArrays, PairArrays,
+    ELEM_CONE, ELEM_FACE, ELEM_PLANE, FLG_WALLS_MOVE, N_FLG, N_PRM, N_ST, BallArrays, PairArrays,
     WallArrays, WallContacts)
 from pfcpy.errors import PfcError
 
@@ -53,9 +51,6 @@ class EngineState:
         self.energy = np.zeros(6)                # flushed accumulators (EACC_* columns)
         self.dirty = True
         self.rebuilds = 0
-        # P.fs is its own array only when a contact's shear force can differ from its
-        # spring force (a shear dashpot or a bond); otherwise it is P.shear itself
-        self.fs_separate = True
         self.row_cap = ROW_START
         self.wall_row_cap = 4
         # what the last prepare() read from the Model, so the re-read after a fishcall
@@ -268,7 +263,8 @@ def check_balls(model) -> None:
 def gather_balls(model, perm, energy: bool, into: BallArrays | None = None) -> BallArrays:
     """The engine's ball arrays, in the order perm, from the Model. With `into` (a
     BallArrays of the same size), written into its arrays instead, one field at a time, so
-    a re-read never holds two copies of the balls."""
+    a re-read never holds two copies of the balls; its `ref` (where the lists were built)
+    is the engine's own and stays."""
     b = model.balls
     n = len(perm)
     free = np.ascontiguousarray((b.fix[perm] == 0).astype(np.int8))
@@ -287,10 +283,14 @@ def gather_balls(model, perm, energy: bool, into: BallArrays | None = None) -> B
         gmod=lambda: take(b.shear), poiss=lambda: take(b.poiss), hertz=lambda: take(b.hertz),
         free=lambda: free, bad=lambda: np.zeros((n, 2), np.int32),
         eacc=lambda: np.zeros((n if energy else 1, 6)))
-    if into is None or len(into.radius) != n or into.eacc.shape[0] != (n if energy else 1):
+    if into is None or len(into.radius) != n:
+        return BallArrays(**{name: fields[name]() for name in BallArrays._fields})
+    fields["ref"] = lambda: into.ref
+    if into.eacc.shape[0] != (n if energy else 1):          # energy tracking was toggled
         return BallArrays(**{name: fields[name]() for name in BallArrays._fields})
     for name in BallArrays._fields:
-        getattr(into, name)[...] = fields[name]()
+        if name != "ref":
+            getattr(into, name)[...] = fields[name]()
     return into
 
 
@@ -365,6 +365,7 @@ def rebuild(st, pair_hist, wall_hist, wall_move_reset=True) -> None:
     # every per-ball array follows the sort, in place, one at a time (the peak memory of a
     # rebuild is one array's copy; eacc is (1, 6) while energy is off); the old lists go
     # first (their histories are in pair_hist / wall_hist)
+    fs_separate = st.P is None or st.P.fs is not st.P.shear     # keep cycle.share_shear_force's choice
     st.P = st.C = None
     for arr in B:
         if arr.shape[0] == n:
@@ -381,7 +382,7 @@ def rebuild(st, pair_hist, wall_hist, wall_move_reset=True) -> None:
     npair = len(nbr)
     shear = np.zeros((npair, 3))
     P = PairArrays(ptr=ptr, nbr=nbr, model=np.zeros(npair, np.int8), shear=shear,
-                   fs=np.zeros((npair, 3)) if st.fs_separate else shear, fn=np.zeros(npair),
+                   fs=np.zeros((npair, 3)) if fs_separate else shear, fn=np.zeros(npair),
                    un=np.full(npair, -1.0), span=nb.pair_span(ptr, nbr))
     a, b, sh = pair_hist
     if len(a):

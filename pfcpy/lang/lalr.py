@@ -229,17 +229,7 @@ class LalrDriver:
                     states.append(act)
                     values.append(value)
                     break
-                size, origin, reduce = act
-                if size:
-                    children = values[-size:]
-                    del values[-size:]
-                    del states[-size:]
-                else:
-                    children = []
-                values.append(reduce(children))
-                goto = actions[states[-1]][origin]
-                states.append(goto)
-                row = actions[goto]
+                row = actions[_reduce(act, actions, states, values)]
 
     def _finish(self, states, values, text, end):
         """Feed the end of input: reduce until the start rule is complete."""
@@ -249,17 +239,7 @@ class LalrDriver:
             if act is None or act.__class__ is int:
                 line, col = _line_col(text, end)
                 raise ParseFailed(SyntaxProblem(line, col, self.accepts[states[-1]], True))
-            size, origin, reduce = act
-            if size:
-                children = values[-size:]
-                del values[-size:]
-                del states[-size:]
-            else:
-                children = []
-            values.append(reduce(children))
-            goto = self.actions[states[-1]][origin]
-            states.append(goto)
-            if goto == self.end_state:
+            if _reduce(act, actions, states, values) == self.end_state:
                 return values[-1]
 
     def _lex_problem(self, text: str, pos: int, state: int) -> SyntaxProblem:
@@ -268,6 +248,22 @@ class LalrDriver:
         line, col = _line_col(text, pos)
         allowed = frozenset(a for a in self.accepts[state] if a in self.terminals) - self.ignore
         return SyntaxProblem(line, col, allowed or frozenset({"<END-OF-FILE>"}), False)
+
+
+def _reduce(act, actions, states, values) -> int:
+    """Apply the reduction act = (size, rule's symbol, builder): pop `size` states and
+    values, push the built value and the goto state, which it returns."""
+    size, origin, reduce = act
+    if size:
+        children = values[-size:]
+        del values[-size:]
+        del states[-size:]
+    else:
+        children = []
+    values.append(reduce(children))
+    goto = actions[states[-1]][origin]
+    states.append(goto)
+    return goto
 
 
 def _line_col(text: str, pos: int) -> tuple:

@@ -107,15 +107,10 @@ def contact_bond_force(nx, ny, nz, un, vx, vy, vz, shx, shy, shz, kn, ks, meff, 
             e_visc += cn * vn * vn * dt
     rx, ry, rz = rotate_into_plane(shx, shy, shz, nx, ny, nz)
     vsx, vsy, vsz = vx - vn * nx, vy - vn * ny, vz - vn * nz
-    shx, shy, shz = rx - ks * vsx * dt, ry - ks * vsy * dt, rz - ks * vsz * dt
-    fsx, fsy, fsz = shx, shy, shz
-    if viscous_on and beta_s > 0.0:
-        cs = 2.0 * beta_s * math.sqrt(meff * ks)
-        fsx -= cs * vsx
-        fsy -= cs * vsy
-        fsz -= cs * vsz
-        if energy_on:
-            e_visc += cs * (vsx * vsx + vsy * vsy + vsz * vsz) * dt
+    # the shared shear spring with no Coulomb cap (a bond does not slip): its stick branch
+    fsx, fsy, fsz, shx, shy, shz, _, e_shear_visc = shear_spring_slip(
+        rx, ry, rz, vsx, vsy, vsz, ks, math.inf, meff, dt, beta_s, viscous_on, energy_on)
+    e_visc += e_shear_visc
     f_shear = math.sqrt(shx * shx + shy * shy + shz * shz)
     code = 1
     if -fn >= n_strength:

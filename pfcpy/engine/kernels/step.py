@@ -27,8 +27,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
-
 from pfcpy.engine.kernels import jit, pjit, prange
 from pfcpy.engine.kernels.contact import bond_force, closest_on_element, contact_force, has_stiffness, series
 from pfcpy.engine.kernels.layout import (
