@@ -7,7 +7,7 @@ Velocity Verlet (kick-drift-kick), i.e. leapfrog with the velocities kept at who
      walls move by their velocity);
   2. force-displacement at x(t+dt), with v = v(t+dt/2) (the velocity that made this
      step's displacement, as leapfrog's): each candidate pair once, by its lower ball,
-     its force added to both balls (pair_rows);
+     its force added to both balls (kernels.pairs.pair_rows);
   3. per ball: wall contacts and gravity added, fixed DOFs zeroed, the next drift
      predicted (finish_rows); wall resultants (sequential, fixed order);
   and the second half-kick v(t+dt) = v + (F(t+dt)/m) dt/2, which a step does at the start
@@ -28,10 +28,10 @@ from __future__ import annotations
 import math
 
 from pfcpy.engine.kernels import jit, pjit, prange
-from pfcpy.engine.kernels.contact import bond_force, closest_on_element, contact_force, has_stiffness, series
+from pfcpy.engine.kernels.contact import closest_on_element, contact_force, has_stiffness, series
+from pfcpy.engine.kernels.pairs import pair_rows
 from pfcpy.engine.kernels.layout import (
-    ELEM_PLANE, FLG_BONDS, FLG_NOTENSION, LAW_BROKE_NORMAL, LAW_UNKNOWN, MODEL_CONTACT_BOND,
-    MODEL_HERTZ, MODEL_LINEAR, MODEL_PARALLEL_BOND,
+    ELEM_PLANE, FLG_BONDS, FLG_NOTENSION, LAW_UNKNOWN, MODEL_HERTZ, MODEL_LINEAR,
     EACC_BODY, EACC_BOUNDARY, EACC_DAMPING, EACC_FRICTION, EACC_KINETIC, ERR_COINCIDENT,
     ERR_MODEL, ERR_NAN, ERR_NO_STIFFNESS, ERR_OVERLAP, ERR_RUNAWAY, FLG_ENERGY, FLG_GRAVITY,
     FLG_LOCAL_DAMP, FLG_SHEAR, FLG_VISCOUS, FLG_WALLS, FLG_WALLS_MOVE, PRM_BETA_N, PRM_BETA_S,
@@ -49,25 +49,6 @@ def sign(x):
     if x < 0.0:
         return -1.0
     return 0.0
-
-
-@jit(inline="always")
-def contact_velocity(B_vel, B_spin, a, b, la, lb, nx, ny, nz, shear_on):
-    """Velocity of ball b relative to ball a at their contact point, la and lb being the
-    distances from the centres to it (seed eq. 1: x_c = x_A + (R_A - U_n/2) n):
-    v_B - v_A + w_B x (-lb n) - w_A x (la n) = v_B - v_A - (lb w_B + la w_A) x n; the
-    spin terms only when rotation is on."""
-    vx = B_vel[b, 0] - B_vel[a, 0]
-    vy = B_vel[b, 1] - B_vel[a, 1]
-    vz = B_vel[b, 2] - B_vel[a, 2]
-    if shear_on:
-        wx = lb * B_spin[b, 0] + la * B_spin[a, 0]
-        wy = lb * B_spin[b, 1] + la * B_spin[a, 1]
-        wz = lb * B_spin[b, 2] + la * B_spin[a, 2]
-        vx -= wy * nz - wz * ny
-        vy -= wz * nx - wx * nz
-        vz -= wx * ny - wy * nx
-    return vx, vy, vz
 
 
 @jit
@@ -168,208 +149,6 @@ def kick_rows(B, first, last, dt, gx, gy, gz, nkick, drift, half_skin2, local_on
             if ii > 0.0:
                 ke += 0.5 * (B_spin[i, 0] ** 2 + B_spin[i, 1] ** 2 + B_spin[i, 2] ** 2) / ii
             B_eacc[i, EACC_KINETIC] = ke
-
-
-@jit
-def bonded_pair(B, P, D, k, p, a, b, dt, beta_n, beta_s, overlap_limit, shear_on, viscous_on,
-                notension, status):
-    """Pair p (a < b) carrying bond k: its contact (a contact bond acts at any gap) and its
-    parallel bond. Stores the pair (history, force) and returns (unit normal A -> B, bond
-    moment on B (mx, my, mz), e_fric, e_visc). A contact bond that breaks makes the pair a linear slip
-    contact at once (PFC)."""
-    B_gmod, B_poiss, B_bad, B_fric = B.gmod, B.poiss, B.bad, B.fric
-    B_kn, B_ks, B_mass, B_pos, B_radius, B_spin, B_vel = B.kn, B.ks, B.mass, B.pos, B.radius, B.spin, B.vel
-    P_fn, P_fs, P_model, P_shear, P_un = P.fn, P.fs, P.model, P.shear, P.un
-    dx, dy, dz = B_pos[b, 0] - B_pos[a, 0], B_pos[b, 1] - B_pos[a, 1], B_pos[b, 2] - B_pos[a, 2]
-    ra, rb = B_radius[a], B_radius[b]
-    rsum = ra + rb
-    d = math.sqrt(dx * dx + dy * dy + dz * dz)
-    if d == 0.0:
-        B_bad[a, 0] = ERR_COINCIDENT
-        B_bad[a, 1] = b
-        status[ST_ERROR] = 1
-        P_fn[p] = 0.0
-        P_fs[p, 0] = P_fs[p, 1] = P_fs[p, 2] = 0.0
-        P_un[p] = -1.0
-        return 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
-    nx, ny, nz = dx / d, dy / d, dz / d
-    un = rsum - d
-    if un > overlap_limit * min(ra, rb):
-        B_bad[a, 0] = ERR_OVERLAP
-        B_bad[a, 1] = b
-        status[ST_ERROR] = 1
-    kn1, kn2 = B_kn[a], B_kn[b]
-    model = P_model[p]
-    if un > 0.0 and not has_stiffness(model, kn1, kn2, B_gmod[a], B_gmod[b]):
-        B_bad[a, 0] = ERR_NO_STIFFNESS
-        B_bad[a, 1] = b
-        status[ST_ERROR] = 1
-    vx, vy, vz = contact_velocity(B_vel, B_spin, a, b, ra - 0.5 * un, rb - 0.5 * un, nx, ny, nz, shear_on)
-    ma, mb = B_mass[a], B_mass[b]
-    meff = ma * mb / (ma + mb)
-    mu = min(B_fric[a], B_fric[b])
-    rstar = ra * rb / rsum
-    cb_n = cb_s = math.inf
-    if model == MODEL_CONTACT_BOND:
-        cb_n, cb_s = D.cb_n[k], D.cb_s[k]
-    fn = fsx = fsy = fsz = shx = shy = shz = e_fric = e_visc = 0.0
-    code = 1
-    energy_on = True            # bonded pairs are few: always report the energies
-    if un > 0.0 or model == MODEL_CONTACT_BOND:
-        fn, fsx, fsy, fsz, shx, shy, shz, e_fric, e_visc, code = contact_force(
-            model, nx, ny, nz, un, P_un[p], vx, vy, vz, P_shear[p, 0], P_shear[p, 1], P_shear[p, 2],
-            series(kn1, kn2), series(B_ks[a], B_ks[b]), B_gmod[a], B_poiss[a], B_gmod[b], B_poiss[b], rstar,
-            mu, meff, dt, beta_n, beta_s, cb_n, cb_s, shear_on, viscous_on, notension, energy_on)
-        if code >= LAW_BROKE_NORMAL:     # the contact bond broke: a slip contact now
-            D.cb_on[k] = 0
-            D.cb_broken[k] = code
-            D.cb_at_break[k, 0] = -fn
-            D.cb_at_break[k, 1] = math.sqrt(shx * shx + shy * shy + shz * shz)
-            model = MODEL_LINEAR
-            P_model[p] = model
-            fn = fsx = fsy = fsz = shx = shy = shz = e_fric = e_visc = 0.0
-            code = 1
-            if un > 0.0:
-                fn, fsx, fsy, fsz, shx, shy, shz, e_fric, e_visc, code = contact_force(
-                    model, nx, ny, nz, un, P_un[p], vx, vy, vz, P_shear[p, 0], P_shear[p, 1], P_shear[p, 2],
-                    series(kn1, kn2), series(B_ks[a], B_ks[b]), B_gmod[a], B_poiss[a], B_gmod[b],
-                    B_poiss[b], rstar, mu, meff, dt, beta_n, beta_s, cb_n, cb_s,
-                    shear_on, viscous_on, notension, energy_on)
-    if code == LAW_UNKNOWN:
-        B_bad[a, 0] = ERR_MODEL
-        B_bad[a, 1] = b
-        status[ST_ERROR] = 1
-    bmx = bmy = bmz = 0.0
-    if D.pb_on[k] != 0:
-        rwx = B_spin[b, 0] - B_spin[a, 0]
-        rwy = B_spin[b, 1] - B_spin[a, 1]
-        rwz = B_spin[b, 2] - B_spin[a, 2]
-        bfn, bfx, bfy, bfz, bmx, bmy, bmz, bcode = bond_force(
-            MODEL_PARALLEL_BOND, D, k, nx, ny, nz, vx, vy, vz, rwx, rwy, rwz, min(ra, rb), dt)
-        if bcode == LAW_UNKNOWN:
-            B_bad[a, 0] = ERR_MODEL
-            B_bad[a, 1] = b
-            status[ST_ERROR] = 1
-        fn += bfn
-        fsx += bfx
-        fsy += bfy
-        fsz += bfz
-    P_shear[p, 0], P_shear[p, 1], P_shear[p, 2] = shx, shy, shz
-    P_un[p] = un
-    P_fs[p, 0], P_fs[p, 1], P_fs[p, 2] = fsx, fsy, fsz
-    P_fn[p] = fn
-    return nx, ny, nz, bmx, bmy, bmz, e_fric, e_visc
-
-
-@jit
-def pair_rows(B, P, D, first, last, dt, beta_n, beta_s, overlap_limit, shear_on, viscous_on, notension,
-              energy_on, bonds_on, status):
-    """Every candidate pair of the lower balls first..last-1, each computed once: its
-    contact law at the present positions and v(t+dt/2), its history and force stored on
-    the pair, its force and moment added to both balls' accumulators (B.force,
-    B.moment; F on B, -F on A). Writes balls first..last-1 and the balls their pairs reach
-    (run_steps keeps concurrent calls apart). dt: the step of the shear increments and
-    dissipation (0: forces at the present state, nothing advanced)."""
-    B_bad, B_eacc, B_force, B_fric, B_gmod, B_kn, B_ks = B.bad, B.eacc, B.force, B.fric, B.gmod, B.kn, B.ks
-    B_mass, B_moment, B_poiss, B_pos, B_radius, B_spin, B_vel = (
-        B.mass, B.moment, B.poiss, B.pos, B.radius, B.spin, B.vel)
-    P_fn, P_fs, P_model, P_nbr, P_ptr, P_shear, P_un = P.fn, P.fs, P.model, P.nbr, P.ptr, P.shear, P.un
-    D_of_pair, D_cb_on, D_pb_on = D.of_pair, D.cb_on, D.pb_on
-    for a in range(first, last):
-        xa, ya, za = B_pos[a, 0], B_pos[a, 1], B_pos[a, 2]
-        ra = B_radius[a]
-        fax = fay = faz = 0.0
-        max_ = may = maz = 0.0
-        e_fric_a = 0.0
-        e_visc_a = 0.0
-        for p in range(P_ptr[a], P_ptr[a + 1]):
-            b = P_nbr[p]
-            bmx = bmy = bmz = 0.0
-            k = D_of_pair[p] if bonds_on else -1
-            if k >= 0 and (D_cb_on[k] != 0 or D_pb_on[k] != 0):
-                nx, ny, nz, bmx, bmy, bmz, e_fric, e_visc = bonded_pair(
-                    B, P, D, k, p, a, b, dt, beta_n, beta_s, overlap_limit, shear_on, viscous_on, notension, status)
-                fn = P_fn[p]
-                un = P_un[p]
-                if fn == 0.0 and un < 0.0:
-                    continue
-                fsx, fsy, fsz = P_fs[p, 0], P_fs[p, 1], P_fs[p, 2]
-            else:
-                dx, dy, dz = B_pos[b, 0] - xa, B_pos[b, 1] - ya, B_pos[b, 2] - za
-                rb = B_radius[b]
-                rsum = ra + rb
-                d2 = dx * dx + dy * dy + dz * dz
-                if d2 >= rsum * rsum:
-                    if P_un[p] >= 0.0:                # apart: the history goes
-                        P_shear[p, 0] = P_shear[p, 1] = P_shear[p, 2] = 0.0
-                        P_un[p] = -1.0
-                    continue
-                d = math.sqrt(d2)
-                if d == 0.0:
-                    B_bad[a, 0] = ERR_COINCIDENT
-                    B_bad[a, 1] = b
-                    status[ST_ERROR] = 1
-                    P_un[p] = -1.0
-                    continue
-                inv_d = 1.0 / d
-                nx, ny, nz = dx * inv_d, dy * inv_d, dz * inv_d
-                un = rsum - d
-                kn1, kn2 = B_kn[a], B_kn[b]
-                model = P_model[p]
-                if un > overlap_limit * min(ra, rb):
-                    B_bad[a, 0] = ERR_OVERLAP
-                    B_bad[a, 1] = b
-                    status[ST_ERROR] = 1
-                kn = series(kn1, kn2)
-                if not (kn > 0.0 if model == MODEL_LINEAR else has_stiffness(model, kn1, kn2, B_gmod[a], B_gmod[b])):
-                    B_bad[a, 0] = ERR_NO_STIFFNESS
-                    B_bad[a, 1] = b
-                    status[ST_ERROR] = 1
-                vx, vy, vz = contact_velocity(B_vel, B_spin, a, b, ra - 0.5 * un, rb - 0.5 * un,
-                                              nx, ny, nz, shear_on)
-                ma, mb = B_mass[a], B_mass[b]
-                fn, fsx, fsy, fsz, shx, shy, shz, e_fric, e_visc, code = contact_force(
-                    model, nx, ny, nz, un, P_un[p], vx, vy, vz, P_shear[p, 0], P_shear[p, 1], P_shear[p, 2],
-                    kn, series(B_ks[a], B_ks[b]), B_gmod[a], B_poiss[a], B_gmod[b], B_poiss[b],
-                    ra * rb / rsum, min(B_fric[a], B_fric[b]), ma * mb / (ma + mb), dt, beta_n, beta_s,
-                    math.inf, math.inf, shear_on, viscous_on, notension, energy_on)
-                if code == LAW_UNKNOWN:
-                    B_bad[a, 0] = ERR_MODEL
-                    B_bad[a, 1] = b
-                    status[ST_ERROR] = 1
-                P_shear[p, 0], P_shear[p, 1], P_shear[p, 2] = shx, shy, shz
-                P_un[p] = un
-                P_fs[p, 0], P_fs[p, 1], P_fs[p, 2] = fsx, fsy, fsz
-                P_fn[p] = fn
-            e_fric_a += e_fric
-            e_visc_a += e_visc
-            fx, fy, fz = fn * nx + fsx, fn * ny + fsy, fn * nz + fsz       # on B; A feels -F
-            fax -= fx
-            fay -= fy
-            faz -= fz
-            B_force[b, 0] += fx
-            B_force[b, 1] += fy
-            B_force[b, 2] += fz
-            if shear_on:      # A: (la n) x (-F_s); B: (-lb n) x F_s; both -l (n x F_s), l = R - U_n/2
-                tx, ty, tz = ny * fsz - nz * fsy, nz * fsx - nx * fsz, nx * fsy - ny * fsx
-                la = ra - 0.5 * un
-                lb = B_radius[b] - 0.5 * un
-                max_ -= la * tx + bmx
-                may -= la * ty + bmy
-                maz -= la * tz + bmz
-                B_moment[b, 0] += bmx - lb * tx
-                B_moment[b, 1] += bmy - lb * ty
-                B_moment[b, 2] += bmz - lb * tz
-        B_force[a, 0] += fax
-        B_force[a, 1] += fay
-        B_force[a, 2] += faz
-        if shear_on:
-            B_moment[a, 0] += max_
-            B_moment[a, 1] += may
-            B_moment[a, 2] += maz
-        if energy_on:
-            B_eacc[a, EACC_FRICTION] += e_fric_a
-            B_eacc[a, EACC_DAMPING] += e_visc_a
 
 
 @jit

@@ -1,0 +1,397 @@
+"""The ball-ball force pass: every candidate pair of a run of lower balls, computed once,
+its force and moment added to both balls.
+
+Three stages per block of STAGE touching pairs, so that the contact law runs as SIMD
+across contacts (AVX2: 4 contacts per instruction) instead of one contact at a time:
+  1. filter (scalar): each candidate's gap from the centres; a touching linear pair's
+     indices are appended to the block without a branch on the (random) touching test,
+     which a branch predictor cannot learn (a mispredicted branch per candidate cost half
+     the pass); other models and bonded pairs take the scalar path at once;
+  2. gather (scalar): the pair's and its two balls' inputs copied into the rows of one
+     staging array S;
+  3. law (vector loop): kernels.contact.linear_force on the rows of S, results into
+     other rows of S;
+  4. scatter (scalar): forces, moments and histories stored, in block order.
+S is ONE array addressed as S[row * STAGE + j] with STAGE a compile-time constant: LLVM
+then sees every access of the law loop as one object at fixed distances, proves the
+stores cannot overlap the loads, and vectorises it (a law over many separate arrays
+needs a run-time alias check per array pair, more than LLVM allows, and stays scalar).
+
+Determinism: the order of the pairs in a call is fixed by the list (ball, then row),
+whatever the thread count; kernels.step keeps concurrent calls apart.
+Conventions as kernels.contact: n points from A (lower ball) to B, forces are on B.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from pfcpy.engine.kernels import jit
+from pfcpy.engine.kernels.contact import bond_force, contact_force, has_stiffness, linear_force, series
+from pfcpy.engine.kernels.layout import (
+    EACC_DAMPING, EACC_FRICTION, ERR_COINCIDENT, ERR_MODEL, ERR_NO_STIFFNESS, ERR_OVERLAP,
+    LAW_BROKE_NORMAL, LAW_UNKNOWN, MODEL_CONTACT_BOND, MODEL_LINEAR, MODEL_PARALLEL_BOND, ST_ERROR)
+
+STAGE = 128     # touching pairs per staged block (S: NROW x 128 doubles, 43 KB, in L2)
+
+# rows of S: the law's inputs ...
+(IN_DX, IN_DY, IN_DZ, IN_RA, IN_RB, IN_VX, IN_VY, IN_VZ, IN_WAX, IN_WAY, IN_WAZ, IN_WBX, IN_WBY, IN_WBZ,
+ IN_SHX, IN_SHY, IN_SHZ, IN_KNA, IN_KNB, IN_KSA, IN_KSB, IN_MUA, IN_MUB, IN_MA, IN_MB) = range(25)
+# ... and its outputs (force on B, n x F_s, lever arms, new shear spring, F_n, U_n,
+# total shear force, energies)
+(OUT_FX, OUT_FY, OUT_FZ, OUT_TX, OUT_TY, OUT_TZ, OUT_LA, OUT_LB, OUT_SHX, OUT_SHY, OUT_SHZ, OUT_FN, OUT_UN,
+ OUT_FSX, OUT_FSY, OUT_FSZ, OUT_EFRIC, OUT_EVISC) = range(25, 43)
+NROW = 43
+
+
+@jit(inline="always")
+def contact_velocity(B_vel, B_spin, a, b, la, lb, nx, ny, nz, shear_on):
+    """Velocity of ball b relative to ball a at their contact point, la and lb being the
+    distances from the centres to it (seed eq. 1: x_c = x_A + (R_A - U_n/2) n):
+    v_B - v_A + w_B x (-lb n) - w_A x (la n) = v_B - v_A - (lb w_B + la w_A) x n; the
+    spin terms only when rotation is on."""
+    vx = B_vel[b, 0] - B_vel[a, 0]
+    vy = B_vel[b, 1] - B_vel[a, 1]
+    vz = B_vel[b, 2] - B_vel[a, 2]
+    if shear_on:
+        wx = lb * B_spin[b, 0] + la * B_spin[a, 0]
+        wy = lb * B_spin[b, 1] + la * B_spin[a, 1]
+        wz = lb * B_spin[b, 2] + la * B_spin[a, 2]
+        vx -= wy * nz - wz * ny
+        vy -= wz * nx - wx * nz
+        vz -= wx * ny - wy * nx
+    return vx, vy, vz
+
+
+@jit(inline="always")
+def add_pair_load(B_force, B_moment, a, b, fx, fy, fz, tx, ty, tz, la, lb, bmx, bmy, bmz, shear_on):
+    """F on B, -F on A; moments -la (n x F_s) on A and -lb (n x F_s) on B (t = n x F_s:
+    A feels (la n) x (-F_s), B (-lb n) x F_s), plus a bond's moment bm on B, -bm on A."""
+    B_force[a, 0] -= fx
+    B_force[a, 1] -= fy
+    B_force[a, 2] -= fz
+    B_force[b, 0] += fx
+    B_force[b, 1] += fy
+    B_force[b, 2] += fz
+    if shear_on:
+        B_moment[a, 0] -= la * tx + bmx
+        B_moment[a, 1] -= la * ty + bmy
+        B_moment[a, 2] -= la * tz + bmz
+        B_moment[b, 0] += bmx - lb * tx
+        B_moment[b, 1] += bmy - lb * ty
+        B_moment[b, 2] += bmz - lb * tz
+
+
+@jit
+def flag(B_bad, status, a, code, partner):
+    B_bad[a, 0] = code
+    B_bad[a, 1] = partner
+    status[ST_ERROR] = 1
+
+
+@jit
+def gather_block(B, P, S, ip, ia, ib, m):
+    """Stage 2: the inputs of the m staged pairs into the IN_* rows of S."""
+    B_fric, B_kn, B_ks, B_mass, B_pos, B_radius, B_spin, B_vel = (
+        B.fric, B.kn, B.ks, B.mass, B.pos, B.radius, B.spin, B.vel)
+    P_shear = P.shear
+    for j in range(m):
+        p, a, b = ip[j], ia[j], ib[j]
+        S[IN_DX * STAGE + j] = B_pos[b, 0] - B_pos[a, 0]
+        S[IN_DY * STAGE + j] = B_pos[b, 1] - B_pos[a, 1]
+        S[IN_DZ * STAGE + j] = B_pos[b, 2] - B_pos[a, 2]
+        S[IN_RA * STAGE + j] = B_radius[a]
+        S[IN_RB * STAGE + j] = B_radius[b]
+        S[IN_VX * STAGE + j] = B_vel[b, 0] - B_vel[a, 0]
+        S[IN_VY * STAGE + j] = B_vel[b, 1] - B_vel[a, 1]
+        S[IN_VZ * STAGE + j] = B_vel[b, 2] - B_vel[a, 2]
+        S[IN_WAX * STAGE + j] = B_spin[a, 0]
+        S[IN_WAY * STAGE + j] = B_spin[a, 1]
+        S[IN_WAZ * STAGE + j] = B_spin[a, 2]
+        S[IN_WBX * STAGE + j] = B_spin[b, 0]
+        S[IN_WBY * STAGE + j] = B_spin[b, 1]
+        S[IN_WBZ * STAGE + j] = B_spin[b, 2]
+        S[IN_SHX * STAGE + j] = P_shear[p, 0]
+        S[IN_SHY * STAGE + j] = P_shear[p, 1]
+        S[IN_SHZ * STAGE + j] = P_shear[p, 2]
+        S[IN_KNA * STAGE + j] = B_kn[a]
+        S[IN_KNB * STAGE + j] = B_kn[b]
+        S[IN_KSA * STAGE + j] = B_ks[a]
+        S[IN_KSB * STAGE + j] = B_ks[b]
+        S[IN_MUA * STAGE + j] = B_fric[a]
+        S[IN_MUB * STAGE + j] = B_fric[b]
+        S[IN_MA * STAGE + j] = B_mass[a]
+        S[IN_MB * STAGE + j] = B_mass[b]
+
+
+@jit
+def linear_block(S, m, dt, beta_n, beta_s, shear_on, viscous_on, notension, energy_on):
+    """Stage 3: the linear law (kernels.contact.linear_force, the one definition) for
+    the m staged pairs, a loop LLVM vectorises: no calls, no exits, every branch of the
+    law a select. A coincident pair (d = 0) gives NaN here; scatter_block flags it."""
+    for j in range(m):
+        dx, dy, dz = S[IN_DX * STAGE + j], S[IN_DY * STAGE + j], S[IN_DZ * STAGE + j]
+        ra, rb = S[IN_RA * STAGE + j], S[IN_RB * STAGE + j]
+        d = math.sqrt(dx * dx + dy * dy + dz * dz)
+        inv_d = 1.0 / d
+        nx, ny, nz = dx * inv_d, dy * inv_d, dz * inv_d
+        un = ra + rb - d
+        la, lb = ra - 0.5 * un, rb - 0.5 * un          # centre to contact point (seed eq. 2)
+        vx, vy, vz = S[IN_VX * STAGE + j], S[IN_VY * STAGE + j], S[IN_VZ * STAGE + j]
+        if shear_on:                                    # as contact_velocity
+            wx = lb * S[IN_WBX * STAGE + j] + la * S[IN_WAX * STAGE + j]
+            wy = lb * S[IN_WBY * STAGE + j] + la * S[IN_WAY * STAGE + j]
+            wz = lb * S[IN_WBZ * STAGE + j] + la * S[IN_WAZ * STAGE + j]
+            vx -= wy * nz - wz * ny
+            vy -= wz * nx - wx * nz
+            vz -= wx * ny - wy * nx
+        ma, mb = S[IN_MA * STAGE + j], S[IN_MB * STAGE + j]
+        fn, fsx, fsy, fsz, shx, shy, shz, e_fric, e_visc, _ = linear_force(
+            nx, ny, nz, un, vx, vy, vz, S[IN_SHX * STAGE + j], S[IN_SHY * STAGE + j], S[IN_SHZ * STAGE + j],
+            series(S[IN_KNA * STAGE + j], S[IN_KNB * STAGE + j]), series(S[IN_KSA * STAGE + j], S[IN_KSB * STAGE + j]),
+            min(S[IN_MUA * STAGE + j], S[IN_MUB * STAGE + j]), ma * mb / (ma + mb), dt, beta_n, beta_s,
+            shear_on, viscous_on, notension, energy_on)
+        S[OUT_FX * STAGE + j] = fn * nx + fsx
+        S[OUT_FY * STAGE + j] = fn * ny + fsy
+        S[OUT_FZ * STAGE + j] = fn * nz + fsz
+        S[OUT_TX * STAGE + j] = ny * fsz - nz * fsy
+        S[OUT_TY * STAGE + j] = nz * fsx - nx * fsz
+        S[OUT_TZ * STAGE + j] = nx * fsy - ny * fsx
+        S[OUT_LA * STAGE + j] = la
+        S[OUT_LB * STAGE + j] = lb
+        S[OUT_SHX * STAGE + j] = shx
+        S[OUT_SHY * STAGE + j] = shy
+        S[OUT_SHZ * STAGE + j] = shz
+        S[OUT_FN * STAGE + j] = fn
+        S[OUT_UN * STAGE + j] = un
+        S[OUT_FSX * STAGE + j] = fsx
+        S[OUT_FSY * STAGE + j] = fsy
+        S[OUT_FSZ * STAGE + j] = fsz
+        S[OUT_EFRIC * STAGE + j] = e_fric
+        S[OUT_EVISC * STAGE + j] = e_visc
+
+
+@jit
+def scatter_block(B, P, S, ip, ia, ib, m, overlap_limit, shear_on, energy_on, status):
+    """Stage 4: the stability checks, then each staged pair's history and force stored
+    and its load added to both balls, in block order."""
+    B_bad, B_eacc, B_force, B_moment, B_radius = B.bad, B.eacc, B.force, B.moment, B.radius
+    P_fn, P_fs, P_shear, P_un = P.fn, P.fs, P.shear, P.un
+    for j in range(m):
+        p, a, b = ip[j], ia[j], ib[j]
+        if S[IN_DX * STAGE + j] == 0.0 and S[IN_DY * STAGE + j] == 0.0 and S[IN_DZ * STAGE + j] == 0.0:
+            flag(B_bad, status, a, ERR_COINCIDENT, b)
+            P_un[p] = -1.0
+            continue
+        un = S[OUT_UN * STAGE + j]
+        if un > overlap_limit * min(B_radius[a], B_radius[b]):
+            flag(B_bad, status, a, ERR_OVERLAP, b)
+        if not series(S[IN_KNA * STAGE + j], S[IN_KNB * STAGE + j]) > 0.0:
+            flag(B_bad, status, a, ERR_NO_STIFFNESS, b)
+        P_shear[p, 0] = S[OUT_SHX * STAGE + j]
+        P_shear[p, 1] = S[OUT_SHY * STAGE + j]
+        P_shear[p, 2] = S[OUT_SHZ * STAGE + j]
+        P_fs[p, 0] = S[OUT_FSX * STAGE + j]          # the same array as P_shear unless a
+        P_fs[p, 1] = S[OUT_FSY * STAGE + j]          # shear dashpot or bonds (then they
+        P_fs[p, 2] = S[OUT_FSZ * STAGE + j]          # differ), cycle.share_shear_force
+        P_fn[p] = S[OUT_FN * STAGE + j]
+        P_un[p] = un
+        add_pair_load(B_force, B_moment, a, b, S[OUT_FX * STAGE + j], S[OUT_FY * STAGE + j],
+                      S[OUT_FZ * STAGE + j], S[OUT_TX * STAGE + j], S[OUT_TY * STAGE + j], S[OUT_TZ * STAGE + j],
+                      S[OUT_LA * STAGE + j], S[OUT_LB * STAGE + j], 0.0, 0.0, 0.0, shear_on)
+        if energy_on:
+            B_eacc[a, EACC_FRICTION] += S[OUT_EFRIC * STAGE + j]
+            B_eacc[a, EACC_DAMPING] += S[OUT_EVISC * STAGE + j]
+
+
+@jit
+def flush_block(B, P, S, ip, ia, ib, m, dt, beta_n, beta_s, overlap_limit, shear_on, viscous_on, notension,
+                energy_on, status):
+    if m > 0:
+        gather_block(B, P, S, ip, ia, ib, m)
+        linear_block(S, m, dt, beta_n, beta_s, shear_on, viscous_on, notension, energy_on)
+        scatter_block(B, P, S, ip, ia, ib, m, overlap_limit, shear_on, energy_on, status)
+
+
+@jit
+def other_pair(B, P, p, a, b, dt, beta_n, beta_s, overlap_limit, shear_on, viscous_on, notension, energy_on,
+               status):
+    """A touching pair of a model other than linear (Hertz; an unknown id is flagged),
+    one at a time through kernels.contact.contact_force; its load added at once."""
+    B_bad, B_eacc, B_fric, B_gmod, B_kn, B_ks = B.bad, B.eacc, B.fric, B.gmod, B.kn, B.ks
+    B_mass, B_poiss, B_pos, B_radius, B_spin, B_vel = B.mass, B.poiss, B.pos, B.radius, B.spin, B.vel
+    P_fn, P_fs, P_model, P_shear, P_un = P.fn, P.fs, P.model, P.shear, P.un
+    dx, dy, dz = B_pos[b, 0] - B_pos[a, 0], B_pos[b, 1] - B_pos[a, 1], B_pos[b, 2] - B_pos[a, 2]
+    ra, rb = B_radius[a], B_radius[b]
+    rsum = ra + rb
+    d = math.sqrt(dx * dx + dy * dy + dz * dz)
+    if d == 0.0:
+        flag(B_bad, status, a, ERR_COINCIDENT, b)
+        P_un[p] = -1.0
+        return
+    nx, ny, nz = dx / d, dy / d, dz / d
+    un = rsum - d
+    model = P_model[p]
+    if un > overlap_limit * min(ra, rb):
+        flag(B_bad, status, a, ERR_OVERLAP, b)
+    if not has_stiffness(model, B_kn[a], B_kn[b], B_gmod[a], B_gmod[b]):
+        flag(B_bad, status, a, ERR_NO_STIFFNESS, b)
+    la, lb = ra - 0.5 * un, rb - 0.5 * un
+    vx, vy, vz = contact_velocity(B_vel, B_spin, a, b, la, lb, nx, ny, nz, shear_on)
+    ma, mb = B_mass[a], B_mass[b]
+    fn, fsx, fsy, fsz, shx, shy, shz, e_fric, e_visc, code = contact_force(
+        model, nx, ny, nz, un, P_un[p], vx, vy, vz, P_shear[p, 0], P_shear[p, 1], P_shear[p, 2],
+        series(B_kn[a], B_kn[b]), series(B_ks[a], B_ks[b]), B_gmod[a], B_poiss[a], B_gmod[b], B_poiss[b],
+        ra * rb / rsum, min(B_fric[a], B_fric[b]), ma * mb / (ma + mb), dt, beta_n, beta_s,
+        math.inf, math.inf, shear_on, viscous_on, notension, energy_on)
+    if code == LAW_UNKNOWN:
+        flag(B_bad, status, a, ERR_MODEL, b)
+    P_shear[p, 0], P_shear[p, 1], P_shear[p, 2] = shx, shy, shz
+    P_un[p] = un
+    P_fs[p, 0], P_fs[p, 1], P_fs[p, 2] = fsx, fsy, fsz
+    P_fn[p] = fn
+    add_pair_load(B.force, B.moment, a, b, fn * nx + fsx, fn * ny + fsy, fn * nz + fsz,
+                  ny * fsz - nz * fsy, nz * fsx - nx * fsz, nx * fsy - ny * fsx, la, lb, 0.0, 0.0, 0.0, shear_on)
+    if energy_on:
+        B_eacc[a, EACC_FRICTION] += e_fric
+        B_eacc[a, EACC_DAMPING] += e_visc
+
+
+@jit
+def bonded_pair(B, P, D, k, p, a, b, dt, beta_n, beta_s, overlap_limit, shear_on, viscous_on,
+                notension, energy_on, status):
+    """Pair p (a < b) carrying bond k: its contact (a contact bond acts at any gap) and its
+    parallel bond; stores the pair (history, force) and adds its load to both balls. A
+    contact bond that breaks makes the pair a linear slip contact at once (PFC)."""
+    B_gmod, B_poiss, B_bad, B_eacc, B_fric = B.gmod, B.poiss, B.bad, B.eacc, B.fric
+    B_kn, B_ks, B_mass, B_pos, B_radius, B_spin, B_vel = B.kn, B.ks, B.mass, B.pos, B.radius, B.spin, B.vel
+    P_fn, P_fs, P_model, P_shear, P_un = P.fn, P.fs, P.model, P.shear, P.un
+    dx, dy, dz = B_pos[b, 0] - B_pos[a, 0], B_pos[b, 1] - B_pos[a, 1], B_pos[b, 2] - B_pos[a, 2]
+    ra, rb = B_radius[a], B_radius[b]
+    rsum = ra + rb
+    d = math.sqrt(dx * dx + dy * dy + dz * dz)
+    if d == 0.0:
+        flag(B_bad, status, a, ERR_COINCIDENT, b)
+        P_fn[p] = 0.0
+        P_fs[p, 0] = P_fs[p, 1] = P_fs[p, 2] = 0.0
+        P_un[p] = -1.0
+        return
+    nx, ny, nz = dx / d, dy / d, dz / d
+    un = rsum - d
+    if un > overlap_limit * min(ra, rb):
+        flag(B_bad, status, a, ERR_OVERLAP, b)
+    kn1, kn2 = B_kn[a], B_kn[b]
+    model = P_model[p]
+    if un > 0.0 and not has_stiffness(model, kn1, kn2, B_gmod[a], B_gmod[b]):
+        flag(B_bad, status, a, ERR_NO_STIFFNESS, b)
+    la, lb = ra - 0.5 * un, rb - 0.5 * un
+    vx, vy, vz = contact_velocity(B_vel, B_spin, a, b, la, lb, nx, ny, nz, shear_on)
+    ma, mb = B_mass[a], B_mass[b]
+    meff = ma * mb / (ma + mb)
+    mu = min(B_fric[a], B_fric[b])
+    rstar = ra * rb / rsum
+    cb_n = cb_s = math.inf
+    if model == MODEL_CONTACT_BOND:
+        cb_n, cb_s = D.cb_n[k], D.cb_s[k]
+    fn = fsx = fsy = fsz = shx = shy = shz = e_fric = e_visc = 0.0
+    code = 1
+    if un > 0.0 or model == MODEL_CONTACT_BOND:
+        fn, fsx, fsy, fsz, shx, shy, shz, e_fric, e_visc, code = contact_force(
+            model, nx, ny, nz, un, P_un[p], vx, vy, vz, P_shear[p, 0], P_shear[p, 1], P_shear[p, 2],
+            series(kn1, kn2), series(B_ks[a], B_ks[b]), B_gmod[a], B_poiss[a], B_gmod[b], B_poiss[b], rstar,
+            mu, meff, dt, beta_n, beta_s, cb_n, cb_s, shear_on, viscous_on, notension, True)
+        if code >= LAW_BROKE_NORMAL:     # the contact bond broke: a slip contact now
+            D.cb_on[k] = 0
+            D.cb_broken[k] = code
+            D.cb_at_break[k, 0] = -fn
+            D.cb_at_break[k, 1] = math.sqrt(shx * shx + shy * shy + shz * shz)
+            model = MODEL_LINEAR
+            P_model[p] = model
+            fn = fsx = fsy = fsz = shx = shy = shz = e_fric = e_visc = 0.0
+            code = 1
+            if un > 0.0:
+                fn, fsx, fsy, fsz, shx, shy, shz, e_fric, e_visc, code = contact_force(
+                    model, nx, ny, nz, un, P_un[p], vx, vy, vz, P_shear[p, 0], P_shear[p, 1], P_shear[p, 2],
+                    series(kn1, kn2), series(B_ks[a], B_ks[b]), B_gmod[a], B_poiss[a], B_gmod[b],
+                    B_poiss[b], rstar, mu, meff, dt, beta_n, beta_s, cb_n, cb_s,
+                    shear_on, viscous_on, notension, True)
+    if code == LAW_UNKNOWN:
+        flag(B_bad, status, a, ERR_MODEL, b)
+    bmx = bmy = bmz = 0.0
+    if D.pb_on[k] != 0:
+        rwx = B_spin[b, 0] - B_spin[a, 0]
+        rwy = B_spin[b, 1] - B_spin[a, 1]
+        rwz = B_spin[b, 2] - B_spin[a, 2]
+        bfn, bfx, bfy, bfz, bmx, bmy, bmz, bcode = bond_force(
+            MODEL_PARALLEL_BOND, D, k, nx, ny, nz, vx, vy, vz, rwx, rwy, rwz, min(ra, rb), dt)
+        if bcode == LAW_UNKNOWN:
+            flag(B_bad, status, a, ERR_MODEL, b)
+        fn += bfn
+        fsx += bfx
+        fsy += bfy
+        fsz += bfz
+    P_shear[p, 0], P_shear[p, 1], P_shear[p, 2] = shx, shy, shz
+    P_un[p] = un
+    P_fs[p, 0], P_fs[p, 1], P_fs[p, 2] = fsx, fsy, fsz
+    P_fn[p] = fn
+    if fn == 0.0 and un < 0.0:       # a broken bond across a gap: nothing acts
+        return
+    add_pair_load(B.force, B.moment, a, b, fn * nx + fsx, fn * ny + fsy, fn * nz + fsz,
+                  ny * fsz - nz * fsy, nz * fsx - nx * fsz, nx * fsy - ny * fsx, la, lb, bmx, bmy, bmz, shear_on)
+    if energy_on:
+        B_eacc[a, EACC_FRICTION] += e_fric
+        B_eacc[a, EACC_DAMPING] += e_visc
+
+
+@jit
+def pair_rows(B, P, D, first, last, dt, beta_n, beta_s, overlap_limit, shear_on, viscous_on, notension,
+              energy_on, bonds_on, status):
+    """Every candidate pair of the lower balls first..last-1, each computed once: its
+    contact law at the present positions and v(t+dt/2), its history and force stored on
+    the pair, its load added to both balls' accumulators (B.force, B.moment). Writes
+    balls first..last-1 and the balls their pairs reach (kernels.step keeps concurrent
+    calls apart). dt: the step of the shear increments and dissipation (0: forces at the
+    present state, nothing advanced)."""
+    B_pos, B_radius = B.pos, B.radius
+    P_model, P_nbr, P_ptr, P_shear, P_un = P.model, P.nbr, P.ptr, P.shear, P.un
+    D_of_pair, D_cb_on, D_pb_on = D.of_pair, D.cb_on, D.pb_on
+    S = np.empty(NROW * STAGE)
+    ip = np.empty(STAGE, np.int64)
+    ia = np.empty(STAGE, np.int64)
+    ib = np.empty(STAGE, np.int64)
+    m = 0
+    for a in range(first, last):
+        xa, ya, za = B_pos[a, 0], B_pos[a, 1], B_pos[a, 2]
+        ra = B_radius[a]
+        for p in range(P_ptr[a], P_ptr[a + 1]):
+            b = np.int64(P_nbr[p])
+            if bonds_on:
+                k = D_of_pair[p]
+                if k >= 0 and (D_cb_on[k] != 0 or D_pb_on[k] != 0):
+                    bonded_pair(B, P, D, k, p, a, b, dt, beta_n, beta_s, overlap_limit, shear_on, viscous_on,
+                                notension, energy_on, status)
+                    continue
+            dx, dy, dz = B_pos[b, 0] - xa, B_pos[b, 1] - ya, B_pos[b, 2] - za
+            rsum = ra + B_radius[b]
+            gap = dx * dx + dy * dy + dz * dz - rsum * rsum       # >= 0: apart
+            # one branch, rarely taken: apart now, touching before (written as a min so
+            # LLVM cannot split it into a test of the random touching flag)
+            if min(gap, P_un[p]) >= 0.0:
+                P_shear[p, 0] = P_shear[p, 1] = P_shear[p, 2] = 0.0
+                P_un[p] = -1.0
+            if P_model[p] != MODEL_LINEAR:
+                if gap < 0.0:
+                    other_pair(B, P, p, a, b, dt, beta_n, beta_s, overlap_limit, shear_on, viscous_on, notension,
+                               energy_on, status)
+                continue
+            ip[m] = p                       # appended always, kept only when touching
+            ia[m] = a
+            ib[m] = b
+            m += np.int64(gap < 0.0)
+            if m == STAGE:
+                flush_block(B, P, S, ip, ia, ib, m, dt, beta_n, beta_s, overlap_limit, shear_on, viscous_on,
+                            notension, energy_on, status)
+                m = 0
+    flush_block(B, P, S, ip, ia, ib, m, dt, beta_n, beta_s, overlap_limit, shear_on, viscous_on, notension,
+                energy_on, status)
