@@ -39,10 +39,10 @@ STAGE = 128     # touching pairs per staged block (S: NROW x 128 doubles, 43 KB,
 (IN_DX, IN_DY, IN_DZ, IN_RA, IN_RB, IN_VX, IN_VY, IN_VZ, IN_WAX, IN_WAY, IN_WAZ, IN_WBX, IN_WBY, IN_WBZ,
  IN_SHX, IN_SHY, IN_SHZ, IN_KNA, IN_KNB, IN_KSA, IN_KSB, IN_MUA, IN_MUB, IN_MA, IN_MB) = range(25)
 # ... and its outputs (force on B, n x F_s, lever arms, new shear spring, F_n, U_n,
-# total shear force, energies)
+# total shear force, energies, an ERR_* code or 0)
 (OUT_FX, OUT_FY, OUT_FZ, OUT_TX, OUT_TY, OUT_TZ, OUT_LA, OUT_LB, OUT_SHX, OUT_SHY, OUT_SHZ, OUT_FN, OUT_UN,
- OUT_FSX, OUT_FSY, OUT_FSZ, OUT_EFRIC, OUT_EVISC) = range(25, 43)
-NROW = 43
+ OUT_FSX, OUT_FSY, OUT_FSZ, OUT_EFRIC, OUT_EVISC, OUT_ERR) = range(25, 44)
+NROW = 44
 
 
 @jit(inline="always")
@@ -126,10 +126,11 @@ def gather_block(B, P, S, ip, ia, ib, m):
 
 
 @jit
-def linear_block(S, m, dt, beta_n, beta_s, shear_on, viscous_on, notension, energy_on):
+def linear_block(S, m, dt, beta_n, beta_s, overlap_limit, shear_on, viscous_on, notension, energy_on):
     """Stage 3: the linear law (kernels.contact.linear_force, the one definition) for
     the m staged pairs, a loop LLVM vectorises: no calls, no exits, every branch of the
-    law a select. A coincident pair (d = 0) gives NaN here; scatter_block flags it."""
+    law a select. The stability checks too, as a code per pair (0: none; a coincident
+    pair, d = 0, gives NaN forces that scatter_block never stores)."""
     for j in range(m):
         dx, dy, dz = S[IN_DX * STAGE + j], S[IN_DY * STAGE + j], S[IN_DZ * STAGE + j]
         ra, rb = S[IN_RA * STAGE + j], S[IN_RB * STAGE + j]
@@ -147,11 +148,20 @@ def linear_block(S, m, dt, beta_n, beta_s, shear_on, viscous_on, notension, ener
             vy -= wz * nx - wx * nz
             vz -= wx * ny - wy * nx
         ma, mb = S[IN_MA * STAGE + j], S[IN_MB * STAGE + j]
+        kn = series(S[IN_KNA * STAGE + j], S[IN_KNB * STAGE + j])
         fn, fsx, fsy, fsz, shx, shy, shz, e_fric, e_visc, _ = linear_force(
             nx, ny, nz, un, vx, vy, vz, S[IN_SHX * STAGE + j], S[IN_SHY * STAGE + j], S[IN_SHZ * STAGE + j],
-            series(S[IN_KNA * STAGE + j], S[IN_KNB * STAGE + j]), series(S[IN_KSA * STAGE + j], S[IN_KSB * STAGE + j]),
+            kn, series(S[IN_KSA * STAGE + j], S[IN_KSB * STAGE + j]),
             min(S[IN_MUA * STAGE + j], S[IN_MUB * STAGE + j]), ma * mb / (ma + mb), dt, beta_n, beta_s,
             shear_on, viscous_on, notension, energy_on)
+        err = 0.0                     # as in other_pair: the last check that fails is reported
+        if un > overlap_limit * min(ra, rb):
+            err = float(ERR_OVERLAP)
+        if not kn > 0.0:
+            err = float(ERR_NO_STIFFNESS)
+        if d == 0.0:
+            err = float(ERR_COINCIDENT)
+        S[OUT_ERR * STAGE + j] = err
         S[OUT_FX * STAGE + j] = fn * nx + fsx
         S[OUT_FY * STAGE + j] = fn * ny + fsy
         S[OUT_FZ * STAGE + j] = fn * nz + fsz
@@ -173,30 +183,31 @@ def linear_block(S, m, dt, beta_n, beta_s, shear_on, viscous_on, notension, ener
 
 
 @jit
-def scatter_block(B, P, S, ip, ia, ib, m, overlap_limit, shear_on, energy_on, status):
-    """Stage 4: the stability checks, then each staged pair's history and force stored
-    and its load added to both balls, in block order."""
-    B_bad, B_eacc, B_force, B_moment, B_radius = B.bad, B.eacc, B.force, B.moment, B.radius
+def scatter_block(B, P, S, ip, ia, ib, m, shear_on, energy_on, status):
+    """Stage 4: each staged pair's history and force stored and its load added to both
+    balls, in block order; a failed check flagged."""
+    B_bad, B_eacc, B_force, B_moment = B.bad, B.eacc, B.force, B.moment
     P_fn, P_fs, P_shear, P_un = P.fn, P.fs, P.shear, P.un
+    # P.fs is P.shear unless a shear dashpot or a bond can make them differ
+    # (cycle.share_shear_force); then the law returned the same values for both
+    fs_separate = P_fs.ctypes.data != P_shear.ctypes.data
     for j in range(m):
         p, a, b = ip[j], ia[j], ib[j]
-        if S[IN_DX * STAGE + j] == 0.0 and S[IN_DY * STAGE + j] == 0.0 and S[IN_DZ * STAGE + j] == 0.0:
-            flag(B_bad, status, a, ERR_COINCIDENT, b)
-            P_un[p] = -1.0
-            continue
-        un = S[OUT_UN * STAGE + j]
-        if un > overlap_limit * min(B_radius[a], B_radius[b]):
-            flag(B_bad, status, a, ERR_OVERLAP, b)
-        if not series(S[IN_KNA * STAGE + j], S[IN_KNB * STAGE + j]) > 0.0:
-            flag(B_bad, status, a, ERR_NO_STIFFNESS, b)
+        err = S[OUT_ERR * STAGE + j]
+        if err != 0.0:                                  # rare: the watchdog stops the cycle
+            flag(B_bad, status, a, np.int32(err), b)
+            if err == ERR_COINCIDENT:
+                P_un[p] = -1.0
+                continue
         P_shear[p, 0] = S[OUT_SHX * STAGE + j]
         P_shear[p, 1] = S[OUT_SHY * STAGE + j]
         P_shear[p, 2] = S[OUT_SHZ * STAGE + j]
-        P_fs[p, 0] = S[OUT_FSX * STAGE + j]          # the same array as P_shear unless a
-        P_fs[p, 1] = S[OUT_FSY * STAGE + j]          # shear dashpot or bonds (then they
-        P_fs[p, 2] = S[OUT_FSZ * STAGE + j]          # differ), cycle.share_shear_force
+        if fs_separate:
+            P_fs[p, 0] = S[OUT_FSX * STAGE + j]
+            P_fs[p, 1] = S[OUT_FSY * STAGE + j]
+            P_fs[p, 2] = S[OUT_FSZ * STAGE + j]
         P_fn[p] = S[OUT_FN * STAGE + j]
-        P_un[p] = un
+        P_un[p] = S[OUT_UN * STAGE + j]
         add_pair_load(B_force, B_moment, a, b, S[OUT_FX * STAGE + j], S[OUT_FY * STAGE + j],
                       S[OUT_FZ * STAGE + j], S[OUT_TX * STAGE + j], S[OUT_TY * STAGE + j], S[OUT_TZ * STAGE + j],
                       S[OUT_LA * STAGE + j], S[OUT_LB * STAGE + j], 0.0, 0.0, 0.0, shear_on)
@@ -210,8 +221,8 @@ def flush_block(B, P, S, ip, ia, ib, m, dt, beta_n, beta_s, overlap_limit, shear
                 energy_on, status):
     if m > 0:
         gather_block(B, P, S, ip, ia, ib, m)
-        linear_block(S, m, dt, beta_n, beta_s, shear_on, viscous_on, notension, energy_on)
-        scatter_block(B, P, S, ip, ia, ib, m, overlap_limit, shear_on, energy_on, status)
+        linear_block(S, m, dt, beta_n, beta_s, overlap_limit, shear_on, viscous_on, notension, energy_on)
+        scatter_block(B, P, S, ip, ia, ib, m, shear_on, energy_on, status)
 
 
 @jit
@@ -357,9 +368,10 @@ def pair_rows(B, P, D, first, last, dt, beta_n, beta_s, overlap_limit, shear_on,
     P_model, P_nbr, P_ptr, P_shear, P_un = P.model, P.nbr, P.ptr, P.shear, P.un
     D_of_pair, D_cb_on, D_pb_on = D.of_pair, D.cb_on, D.pb_on
     S = np.empty(NROW * STAGE)
-    ip = np.empty(STAGE, np.int64)
-    ia = np.empty(STAGE, np.int64)
-    ib = np.empty(STAGE, np.int64)
+    # unsigned: numba then skips the negative-index wrap-around on every access
+    ip = np.empty(STAGE, np.uint64)
+    ia = np.empty(STAGE, np.uint64)
+    ib = np.empty(STAGE, np.uint64)
     m = 0
     for a in range(first, last):
         xa, ya, za = B_pos[a, 0], B_pos[a, 1], B_pos[a, 2]
@@ -385,9 +397,9 @@ def pair_rows(B, P, D, first, last, dt, beta_n, beta_s, overlap_limit, shear_on,
                     other_pair(B, P, p, a, b, dt, beta_n, beta_s, overlap_limit, shear_on, viscous_on, notension,
                                energy_on, status)
                 continue
-            ip[m] = p                       # appended always, kept only when touching
-            ia[m] = a
-            ib[m] = b
+            ip[m] = np.uint64(p)            # appended always, kept only when touching
+            ia[m] = np.uint64(a)
+            ib[m] = np.uint64(b)
             m += np.int64(gap < 0.0)
             if m == STAGE:
                 flush_block(B, P, S, ip, ia, ib, m, dt, beta_n, beta_s, overlap_limit, shear_on, viscous_on,
