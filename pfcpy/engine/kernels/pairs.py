@@ -33,7 +33,8 @@ from pfcpy.engine.kernels.layout import (
     EACC_DAMPING, EACC_FRICTION, ERR_COINCIDENT, ERR_MODEL, ERR_NO_STIFFNESS, ERR_OVERLAP,
     LAW_BROKE_NORMAL, LAW_UNKNOWN, MODEL_CONTACT_BOND, MODEL_LINEAR, MODEL_PARALLEL_BOND, ST_ERROR)
 
-STAGE = 128     # touching pairs per staged block (S: NROW x 128 doubles, 43 KB, in L2)
+STAGE = 128     # touching pairs per block: S is NROW x 128 doubles (44 KB). Not 256 or 512: rows
+                # 2 or 4 KB apart made the pass 2x slower here (4K aliasing of loads and stores)
 
 # rows of S: the law's inputs ...
 (IN_DX, IN_DY, IN_DZ, IN_RA, IN_RB, IN_VX, IN_VY, IN_VZ, IN_WAX, IN_WAY, IN_WAZ, IN_WBX, IN_WBY, IN_WBZ,
