@@ -84,6 +84,64 @@ def test_viscous_ball_ball_forces_match_naive(seed):
     check_against_naive(m)
 
 
+def test_many_contacts_across_staged_blocks_match_naive():
+    """Enough touching pairs that the pair pass fills several of its staged blocks
+    (kernels.pairs.STAGE) and flushes them in the middle of a ball's row: every pair must
+    still be computed once, with its own inputs, and its force reach both balls."""
+    from pfcpy.engine.kernels.pairs import STAGE
+    rng = np.random.default_rng(11)
+    i, j, k = np.meshgrid(range(8), range(8), range(8), indexing="ij")
+    pos = (np.stack([i.ravel(), j.ravel(), k.ravel()], 1) + 0.5) * 1.9e-3      # neighbours overlap
+    pos += rng.uniform(-0.1e-3, 0.1e-3, pos.shape)
+    n = len(pos)
+    m = model_with_balls(pos, radius=1e-3, kn=rng.uniform(5e3, 2e4, n), ks=rng.uniform(2e3, 1e4, n),
+                         fric=0.4, vel=rng.uniform(-0.5, 0.5, (n, 3)), spin=rng.uniform(-50, 50, (n, 3)))
+    check_against_naive(m)
+    assert len(engine.contacts(m)) > 4 * STAGE
+
+
+def test_hertz_pairs_beside_linear_pairs_keep_their_own_law():
+    """A linear cluster and a Hertz cluster in one scene: the pair pass stages the linear
+    pairs and computes the Hertz ones one at a time in the same loop. Each cluster must
+    get the forces it gets alone (the same laws on the same pairs; only the summation
+    order may differ, so round-off: 1e-12 of the largest force)."""
+    def cluster(seed, x0, hertz):
+        m = random_cluster(seed)
+        m.balls.pos[:, 0] += x0
+        if hertz:
+            m.balls.hertz[:] = 1
+            m.balls.shear[:] = 1e8
+            m.balls.poiss[:] = 0.3
+        return m
+    lin, hz = cluster(21, 0.0, False), cluster(22, 0.05, True)
+    both = type(lin)()
+    both.settings.gravity = lin.settings.gravity.copy()
+    for part in (lin, hz):
+        b = part.balls
+        both.balls.add(id=b.id + len(both.balls), pos=b.pos, radius=b.radius, density=2500.0, kn=b.kn,
+                       ks=b.ks, fric=b.fric, damp=0.0, vel=b.vel, spin=b.spin)
+        both.balls.hertz[-len(b):] = b.hertz
+        both.balls.shear[-len(b):] = b.shear
+        both.balls.poiss[-len(b):] = b.poiss
+    for m in (lin, hz, both):
+        run_one_step(m)
+    nl = len(lin.balls)
+    # each contact went through its own law: without dashpots, F_n = k_n U_n (linear) and
+    # F_n = 2/3 k_t U_n with k_t = 2 E* sqrt(R* U_n), Hertz's tangent (closed forms, so
+    # only round-off separates them)
+    c = engine.contacts(both)
+    is_hz = c.a >= nl
+    assert is_hz.sum() > 10 and (~is_hz).sum() > 10
+    expected = np.where(is_hz, 2.0 / 3.0, 1.0) * c.kn * c.overlap
+    np.testing.assert_allclose(c.fn, expected, rtol=1e-9)
+    for part, rows in ((lin, slice(0, nl)), (hz, slice(nl, None))):
+        scale = np.abs(part.balls.force).max()
+        assert scale > 0 and len(engine.contacts(part)) > 10
+        np.testing.assert_allclose(both.balls.force[rows], part.balls.force, rtol=0, atol=1e-12 * scale)
+        np.testing.assert_allclose(both.balls.moment[rows], part.balls.moment, rtol=0,
+                                   atol=1e-12 * np.abs(part.balls.moment).max())
+
+
 def square_face_wall(wid=1, size=4e-3, z=0.0, fric=0.3):
     s = size
     verts = np.array([[0, 0, z], [s, 0, z], [s, s, z], [0, s, z]], float)   # CCW seen from +z
