@@ -3,8 +3,8 @@ be rebuilt or a stability check fails.
 
 Velocity Verlet (kick-drift-kick), i.e. leapfrog with the velocities kept at whole steps
 (the user's velocity is v(0)); one step, in PFC's cycle order (seed eq. 1-16):
-  1. drift, parallel over balls:  v += (F(t)/m) dt/2,  x(t+dt) = x(t) + v dt  (and the
-     walls move by their velocity);
+  1. drift:  v += (F(t)/m) dt/2,  x(t+dt) = x(t) + v dt  (and the walls move by their
+     velocity), done chunk by chunk just before step 2 needs it (run_steps);
   2. force-displacement at x(t+dt), with v = v(t+dt/2) (the velocity that made this
      step's displacement, as leapfrog's): each candidate pair once, by its lower ball,
      its force added to both balls (kernels.pairs.pair_rows);
@@ -336,20 +336,23 @@ def run_steps(B, P, W, C, D, prm, flg, status, nsteps):
     first = status[ST_FORCES] == 0
     for s in range(nsteps + (1 if first else 0)):
         evaluate_only = first and s == 0
-        if not evaluate_only:
-            nkick = 1 if (s == 0 or (first and s == 1)) else 2
-            for blk in prange(nblock):
-                kick_rows(B, blk * BLOCK, min(n, (blk + 1) * BLOCK), dt, gx, gy, gz, nkick, True, half_skin2,
-                          local_on, shear_on, gravity_on, energy_on, status)
-            if walls_move:
-                move_walls(W, dt)
-        else:
+        nkick = 1 if (s == 0 or (first and s == 1)) else 2
+        if evaluate_only:
             B.force[:] = 0.0                   # kick_rows clears them after its kick
             B.moment[:] = 0.0
+        elif walls_move:
+            move_walls(W, dt)
         dt_inc = 0.0 if evaluate_only else dt
+        # The kick and drift run inside the first phase: even chunk k kicks its own balls
+        # and those of chunk k+1, then computes its pairs, which reach no further; by the
+        # second phase every ball has moved. Each ball sees the same arithmetic as in a
+        # pass of its own, but while its data is in cache (and one parallel region fewer).
         for phase in range(2):
             for c in prange((nchunk - phase + 1) // 2):
                 k = phase + 2 * c
+                if phase == 0 and not evaluate_only:
+                    kick_rows(B, k * span, min(n, (k + 2) * span), dt, gx, gy, gz, nkick, True, half_skin2,
+                              local_on, shear_on, gravity_on, energy_on, status)
                 pair_rows(B, P, D, k * span, min(n, (k + 1) * span), dt_inc, beta_n, beta_s, overlap_limit,
                           shear_on, viscous_on, notension, energy_on, bonds_on, status)
         for blk in prange(nblock):
