@@ -9,7 +9,8 @@ Velocity Verlet (kick-drift-kick), i.e. leapfrog with the velocities kept at who
      step's displacement, as leapfrog's): each candidate pair once, by its lower ball,
      its force added to both balls (kernels.pairs.pair_rows);
   3. per ball: wall contacts and gravity added, fixed DOFs zeroed, the next drift
-     predicted (finish_rows); wall resultants (sequential, fixed order);
+     predicted (finish_rows, chunk by chunk as soon as a chunk's balls have all their
+     pair forces); wall resultants (sequential, fixed order);
   and the second half-kick v(t+dt) = v + (F(t+dt)/m) dt/2, which a step does at the start
   of the next one (so step 2 reads partner velocities without a race) and a call at
   its end. A free fall is then exact: z(t) = z0 - g t^2/2 at any dt.
@@ -343,10 +344,14 @@ def run_steps(B, P, W, C, D, prm, flg, status, nsteps):
         elif walls_move:
             move_walls(W, dt)
         dt_inc = 0.0 if evaluate_only else dt
-        # The kick and drift run inside the first phase: even chunk k kicks its own balls
-        # and those of chunk k+1, then computes its pairs, which reach no further; by the
-        # second phase every ball has moved. Each ball sees the same arithmetic as in a
-        # pass of its own, but while its data is in cache (and one parallel region fewer).
+        # The per-ball passes run inside the pair phases, on each chunk's balls while
+        # their data is in cache (and two parallel regions fewer a step), with the same
+        # arithmetic per ball as passes of their own:
+        # - phase 0: even chunk k kicks and drifts its balls and chunk k+1's, then computes
+        #   its pairs, which reach no further; by phase 1 every ball has moved;
+        # - phase 1: odd chunk k computes its pairs, after which chunks k and k+1 have all
+        #   their contributions (only chunks k-1 and k write to chunk k, and nobody else
+        #   writes to k+1 in this phase), so it finishes them (chunk 1 also finishes 0).
         for phase in range(2):
             for c in prange((nchunk - phase + 1) // 2):
                 k = phase + 2 * c
@@ -355,10 +360,13 @@ def run_steps(B, P, W, C, D, prm, flg, status, nsteps):
                               local_on, shear_on, gravity_on, energy_on, status)
                 pair_rows(B, P, D, k * span, min(n, (k + 1) * span), dt_inc, beta_n, beta_s, overlap_limit,
                           shear_on, viscous_on, notension, energy_on, bonds_on, status)
-        for blk in prange(nblock):
-            finish_rows(B, W, C, blk * BLOCK, min(n, (blk + 1) * BLOCK), dt, dt_inc, gx, gy, gz, half_skin2,
-                        beta_n, beta_s, overlap_limit, shear_on, local_on, viscous_on, notension, gravity_on,
-                        energy_on, walls_on, status)
+                if phase == 1:
+                    finish_rows(B, W, C, 0 if k == 1 else k * span, min(n, (k + 2) * span), dt, dt_inc, gx, gy,
+                                gz, half_skin2, beta_n, beta_s, overlap_limit, shear_on, local_on, viscous_on,
+                                notension, gravity_on, energy_on, walls_on, status)
+        if nchunk == 1:                        # no phase-1 chunk to finish chunk 0
+            finish_rows(B, W, C, 0, n, dt, dt_inc, gx, gy, gz, half_skin2, beta_n, beta_s, overlap_limit,
+                        shear_on, local_on, viscous_on, notension, gravity_on, energy_on, walls_on, status)
         if walls_on:
             sum_wall_loads(W, C)
             if walls_move:
