@@ -226,24 +226,56 @@ def flush_block(B, P, S, ip, ia, ib, m, dt, beta_n, beta_s, overlap_limit, shear
         scatter_block(B, P, S, ip, ia, ib, m, shear_on, energy_on, status)
 
 
+@jit(inline="always")
+def pair_geometry(B_pos, B_radius, a, b):
+    """(nx, ny, nz, d, un, ra, rb): the unit normal a -> b (NaN when the centres
+    coincide, d = 0), the centre distance, the overlap and the radii."""
+    dx, dy, dz = B_pos[b, 0] - B_pos[a, 0], B_pos[b, 1] - B_pos[a, 1], B_pos[b, 2] - B_pos[a, 2]
+    ra, rb = B_radius[a], B_radius[b]
+    d = math.sqrt(dx * dx + dy * dy + dz * dz)
+    return dx / d, dy / d, dz / d, d, ra + rb - d, ra, rb
+
+
+@jit
+def drop_coincident(B_bad, P, status, p, a, b):
+    """Coincident centres have no normal: the watchdog stops the cycle; the pair carries
+    nothing meanwhile."""
+    flag(B_bad, status, a, ERR_COINCIDENT, b)
+    P.fn[p] = 0.0
+    P.fs[p, 0] = P.fs[p, 1] = P.fs[p, 2] = 0.0
+    P.un[p] = -1.0
+
+
+@jit(inline="always")
+def store_pair(B, P, p, a, b, un, nx, ny, nz, la, lb, fn, fsx, fsy, fsz, shx, shy, shz, bmx, bmy, bmz,
+               e_fric, e_visc, acts, shear_on, energy_on):
+    """A pair computed one at a time: its history and force stored; when it acts, its
+    load added to both balls and its dissipation to the lower ball's energies."""
+    P.shear[p, 0], P.shear[p, 1], P.shear[p, 2] = shx, shy, shz
+    P.un[p] = un
+    P.fs[p, 0], P.fs[p, 1], P.fs[p, 2] = fsx, fsy, fsz
+    P.fn[p] = fn
+    if not acts:
+        return
+    add_pair_load(B.force, B.moment, a, b, fn * nx + fsx, fn * ny + fsy, fn * nz + fsz,
+                  ny * fsz - nz * fsy, nz * fsx - nx * fsz, nx * fsy - ny * fsx, la, lb, bmx, bmy, bmz, shear_on)
+    if energy_on:
+        B.eacc[a, EACC_FRICTION] += e_fric
+        B.eacc[a, EACC_DAMPING] += e_visc
+
+
 @jit
 def other_pair(B, P, p, a, b, dt, beta_n, beta_s, overlap_limit, shear_on, viscous_on, notension, energy_on,
                status):
     """A touching pair of a model other than linear (Hertz; an unknown id is flagged),
     one at a time through kernels.contact.contact_force; its load added at once."""
-    B_bad, B_eacc, B_fric, B_gmod, B_kn, B_ks = B.bad, B.eacc, B.fric, B.gmod, B.kn, B.ks
-    B_mass, B_poiss, B_pos, B_radius, B_spin, B_vel = B.mass, B.poiss, B.pos, B.radius, B.spin, B.vel
-    P_fn, P_fs, P_model, P_shear, P_un = P.fn, P.fs, P.model, P.shear, P.un
-    dx, dy, dz = B_pos[b, 0] - B_pos[a, 0], B_pos[b, 1] - B_pos[a, 1], B_pos[b, 2] - B_pos[a, 2]
-    ra, rb = B_radius[a], B_radius[b]
-    rsum = ra + rb
-    d = math.sqrt(dx * dx + dy * dy + dz * dz)
+    B_bad, B_fric, B_gmod, B_kn, B_ks = B.bad, B.fric, B.gmod, B.kn, B.ks
+    B_mass, B_poiss, B_spin, B_vel = B.mass, B.poiss, B.spin, B.vel
+    P_model, P_shear, P_un = P.model, P.shear, P.un
+    nx, ny, nz, d, un, ra, rb = pair_geometry(B.pos, B.radius, a, b)
     if d == 0.0:
-        flag(B_bad, status, a, ERR_COINCIDENT, b)
-        P_un[p] = -1.0
+        drop_coincident(B_bad, P, status, p, a, b)
         return
-    nx, ny, nz = dx / d, dy / d, dz / d
-    un = rsum - d
     model = P_model[p]
     if un > overlap_limit * min(ra, rb):
         flag(B_bad, status, a, ERR_OVERLAP, b)
@@ -255,19 +287,12 @@ def other_pair(B, P, p, a, b, dt, beta_n, beta_s, overlap_limit, shear_on, visco
     fn, fsx, fsy, fsz, shx, shy, shz, e_fric, e_visc, code = contact_force(
         model, nx, ny, nz, un, P_un[p], vx, vy, vz, P_shear[p, 0], P_shear[p, 1], P_shear[p, 2],
         series(B_kn[a], B_kn[b]), series(B_ks[a], B_ks[b]), B_gmod[a], B_poiss[a], B_gmod[b], B_poiss[b],
-        ra * rb / rsum, min(B_fric[a], B_fric[b]), ma * mb / (ma + mb), dt, beta_n, beta_s,
+        ra * rb / (ra + rb), min(B_fric[a], B_fric[b]), ma * mb / (ma + mb), dt, beta_n, beta_s,
         math.inf, math.inf, shear_on, viscous_on, notension, energy_on)
     if code == LAW_UNKNOWN:
         flag(B_bad, status, a, ERR_MODEL, b)
-    P_shear[p, 0], P_shear[p, 1], P_shear[p, 2] = shx, shy, shz
-    P_un[p] = un
-    P_fs[p, 0], P_fs[p, 1], P_fs[p, 2] = fsx, fsy, fsz
-    P_fn[p] = fn
-    add_pair_load(B.force, B.moment, a, b, fn * nx + fsx, fn * ny + fsy, fn * nz + fsz,
-                  ny * fsz - nz * fsy, nz * fsx - nx * fsz, nx * fsy - ny * fsx, la, lb, 0.0, 0.0, 0.0, shear_on)
-    if energy_on:
-        B_eacc[a, EACC_FRICTION] += e_fric
-        B_eacc[a, EACC_DAMPING] += e_visc
+    store_pair(B, P, p, a, b, un, nx, ny, nz, la, lb, fn, fsx, fsy, fsz, shx, shy, shz, 0.0, 0.0, 0.0,
+               e_fric, e_visc, True, shear_on, energy_on)
 
 
 @jit
@@ -276,21 +301,13 @@ def bonded_pair(B, P, D, k, p, a, b, dt, beta_n, beta_s, overlap_limit, shear_on
     """Pair p (a < b) carrying bond k: its contact (a contact bond acts at any gap) and its
     parallel bond; stores the pair (history, force) and adds its load to both balls. A
     contact bond that breaks makes the pair a linear slip contact at once (PFC)."""
-    B_gmod, B_poiss, B_bad, B_eacc, B_fric = B.gmod, B.poiss, B.bad, B.eacc, B.fric
-    B_kn, B_ks, B_mass, B_pos, B_radius, B_spin, B_vel = B.kn, B.ks, B.mass, B.pos, B.radius, B.spin, B.vel
-    P_fn, P_fs, P_model, P_shear, P_un = P.fn, P.fs, P.model, P.shear, P.un
-    dx, dy, dz = B_pos[b, 0] - B_pos[a, 0], B_pos[b, 1] - B_pos[a, 1], B_pos[b, 2] - B_pos[a, 2]
-    ra, rb = B_radius[a], B_radius[b]
-    rsum = ra + rb
-    d = math.sqrt(dx * dx + dy * dy + dz * dz)
+    B_gmod, B_poiss, B_bad, B_fric = B.gmod, B.poiss, B.bad, B.fric
+    B_kn, B_ks, B_mass, B_spin, B_vel = B.kn, B.ks, B.mass, B.spin, B.vel
+    P_model, P_shear, P_un = P.model, P.shear, P.un
+    nx, ny, nz, d, un, ra, rb = pair_geometry(B.pos, B.radius, a, b)
     if d == 0.0:
-        flag(B_bad, status, a, ERR_COINCIDENT, b)
-        P_fn[p] = 0.0
-        P_fs[p, 0] = P_fs[p, 1] = P_fs[p, 2] = 0.0
-        P_un[p] = -1.0
+        drop_coincident(B_bad, P, status, p, a, b)
         return
-    nx, ny, nz = dx / d, dy / d, dz / d
-    un = rsum - d
     if un > overlap_limit * min(ra, rb):
         flag(B_bad, status, a, ERR_OVERLAP, b)
     kn1, kn2 = B_kn[a], B_kn[b]
@@ -302,7 +319,7 @@ def bonded_pair(B, P, D, k, p, a, b, dt, beta_n, beta_s, overlap_limit, shear_on
     ma, mb = B_mass[a], B_mass[b]
     meff = ma * mb / (ma + mb)
     mu = min(B_fric[a], B_fric[b])
-    rstar = ra * rb / rsum
+    rstar = ra * rb / (ra + rb)
     cb_n = cb_s = math.inf
     if model == MODEL_CONTACT_BOND:
         cb_n, cb_s = D.cb_n[k], D.cb_s[k]
@@ -343,17 +360,9 @@ def bonded_pair(B, P, D, k, p, a, b, dt, beta_n, beta_s, overlap_limit, shear_on
         fsx += bfx
         fsy += bfy
         fsz += bfz
-    P_shear[p, 0], P_shear[p, 1], P_shear[p, 2] = shx, shy, shz
-    P_un[p] = un
-    P_fs[p, 0], P_fs[p, 1], P_fs[p, 2] = fsx, fsy, fsz
-    P_fn[p] = fn
-    if fn == 0.0 and un < 0.0:       # a broken bond across a gap: nothing acts
-        return
-    add_pair_load(B.force, B.moment, a, b, fn * nx + fsx, fn * ny + fsy, fn * nz + fsz,
-                  ny * fsz - nz * fsy, nz * fsx - nx * fsz, nx * fsy - ny * fsx, la, lb, bmx, bmy, bmz, shear_on)
-    if energy_on:
-        B_eacc[a, EACC_FRICTION] += e_fric
-        B_eacc[a, EACC_DAMPING] += e_visc
+    # a broken bond across a gap: nothing acts
+    store_pair(B, P, p, a, b, un, nx, ny, nz, la, lb, fn, fsx, fsy, fsz, shx, shy, shz, bmx, bmy, bmz,
+               e_fric, e_visc, not (fn == 0.0 and un < 0.0), shear_on, energy_on)
 
 
 @jit
