@@ -1,12 +1,13 @@
 """The ball-ball force pass: every candidate pair of a run of lower balls, computed once,
 its force and moment added to both balls.
 
-Three stages per block of STAGE touching pairs, so that the contact law runs as SIMD
+Four stages per block of STAGE touching pairs, so that the contact law runs as SIMD
 across contacts (AVX2: 4 contacts per instruction) instead of one contact at a time:
   1. filter (scalar): each candidate's gap from the centres; a touching linear pair's
      indices are appended to the block without a branch on the (random) touching test,
-     which a branch predictor cannot learn (a mispredicted branch per candidate cost half
-     the pass); other models and bonded pairs take the scalar path at once;
+     which a branch predictor cannot learn (the mispredictions cost ~30 of the old
+     one-at-a-time pass's ~150 ns a ball); other models and bonded pairs take the scalar
+     path at once;
   2. gather (scalar): the pair's and its two balls' inputs copied into the rows of one
      staging array S;
   3. law (vector loop): kernels.contact.linear_force on the rows of S, results into
@@ -47,22 +48,28 @@ NROW = 44
 
 
 @jit(inline="always")
-def contact_velocity(B_vel, B_spin, a, b, la, lb, nx, ny, nz, shear_on):
-    """Velocity of ball b relative to ball a at their contact point, la and lb being the
-    distances from the centres to it (seed eq. 1: x_c = x_A + (R_A - U_n/2) n):
-    v_B - v_A + w_B x (-lb n) - w_A x (la n) = v_B - v_A - (lb w_B + la w_A) x n; the
-    spin terms only when rotation is on."""
-    vx = B_vel[b, 0] - B_vel[a, 0]
-    vy = B_vel[b, 1] - B_vel[a, 1]
-    vz = B_vel[b, 2] - B_vel[a, 2]
+def relative_contact_velocity(vx, vy, vz, wax, way, waz, wbx, wby, wbz, la, lb, nx, ny, nz, shear_on):
+    """Velocity of ball B relative to ball A at their contact point, from v = v_B - v_A,
+    the spins and la, lb, the distances from the centres to it (seed eq. 1:
+    x_c = x_A + (R_A - U_n/2) n): v - (lb w_B + la w_A) x n (as v_B + w_B x (-lb n) - v_A
+    - w_A x (la n)); the spin terms only when rotation is on."""
     if shear_on:
-        wx = lb * B_spin[b, 0] + la * B_spin[a, 0]
-        wy = lb * B_spin[b, 1] + la * B_spin[a, 1]
-        wz = lb * B_spin[b, 2] + la * B_spin[a, 2]
+        wx = lb * wbx + la * wax
+        wy = lb * wby + la * way
+        wz = lb * wbz + la * waz
         vx -= wy * nz - wz * ny
         vy -= wz * nx - wx * nz
         vz -= wx * ny - wy * nx
     return vx, vy, vz
+
+
+@jit(inline="always")
+def contact_velocity(B_vel, B_spin, a, b, la, lb, nx, ny, nz, shear_on):
+    """relative_contact_velocity of balls a and b, read from the ball arrays."""
+    return relative_contact_velocity(
+        B_vel[b, 0] - B_vel[a, 0], B_vel[b, 1] - B_vel[a, 1], B_vel[b, 2] - B_vel[a, 2],
+        B_spin[a, 0], B_spin[a, 1], B_spin[a, 2], B_spin[b, 0], B_spin[b, 1], B_spin[b, 2],
+        la, lb, nx, ny, nz, shear_on)
 
 
 @jit(inline="always")
@@ -89,6 +96,16 @@ def flag(B_bad, status, a, code, partner):
     B_bad[a, 0] = code
     B_bad[a, 1] = partner
     status[ST_ERROR] = 1
+
+
+@jit
+def drop_coincident(B_bad, P, status, p, a, b):
+    """Coincident centres have no normal: the watchdog stops the cycle; the pair carries
+    nothing meanwhile."""
+    flag(B_bad, status, a, ERR_COINCIDENT, b)
+    P.fn[p] = 0.0
+    P.fs[p, 0] = P.fs[p, 1] = P.fs[p, 2] = 0.0
+    P.un[p] = -1.0
 
 
 @jit
@@ -140,14 +157,10 @@ def linear_block(S, m, dt, beta_n, beta_s, overlap_limit, shear_on, viscous_on, 
         nx, ny, nz = dx * inv_d, dy * inv_d, dz * inv_d
         un = ra + rb - d
         la, lb = ra - 0.5 * un, rb - 0.5 * un          # centre to contact point (seed eq. 2)
-        vx, vy, vz = S[IN_VX * STAGE + j], S[IN_VY * STAGE + j], S[IN_VZ * STAGE + j]
-        if shear_on:                                    # as contact_velocity
-            wx = lb * S[IN_WBX * STAGE + j] + la * S[IN_WAX * STAGE + j]
-            wy = lb * S[IN_WBY * STAGE + j] + la * S[IN_WAY * STAGE + j]
-            wz = lb * S[IN_WBZ * STAGE + j] + la * S[IN_WAZ * STAGE + j]
-            vx -= wy * nz - wz * ny
-            vy -= wz * nx - wx * nz
-            vz -= wx * ny - wy * nx
+        vx, vy, vz = relative_contact_velocity(
+            S[IN_VX * STAGE + j], S[IN_VY * STAGE + j], S[IN_VZ * STAGE + j],
+            S[IN_WAX * STAGE + j], S[IN_WAY * STAGE + j], S[IN_WAZ * STAGE + j],
+            S[IN_WBX * STAGE + j], S[IN_WBY * STAGE + j], S[IN_WBZ * STAGE + j], la, lb, nx, ny, nz, shear_on)
         ma, mb = S[IN_MA * STAGE + j], S[IN_MB * STAGE + j]
         kn = series(S[IN_KNA * STAGE + j], S[IN_KNB * STAGE + j])
         fn, fsx, fsy, fsz, shx, shy, shz, e_fric, e_visc, _ = linear_force(
@@ -195,11 +208,11 @@ def scatter_block(B, P, S, ip, ia, ib, m, shear_on, energy_on, status):
     for j in range(m):
         p, a, b = ip[j], ia[j], ib[j]
         err = S[OUT_ERR * STAGE + j]
-        if err != 0.0:                                  # rare: the watchdog stops the cycle
+        if err == ERR_COINCIDENT:                       # rare: the watchdog stops the cycle
+            drop_coincident(B_bad, P, status, p, a, b)
+            continue
+        if err != 0.0:
             flag(B_bad, status, a, np.int32(err), b)
-            if err == ERR_COINCIDENT:
-                P_un[p] = -1.0
-                continue
         P_shear[p, 0] = S[OUT_SHX * STAGE + j]
         P_shear[p, 1] = S[OUT_SHY * STAGE + j]
         P_shear[p, 2] = S[OUT_SHZ * STAGE + j]
@@ -234,16 +247,6 @@ def pair_geometry(B_pos, B_radius, a, b):
     ra, rb = B_radius[a], B_radius[b]
     d = math.sqrt(dx * dx + dy * dy + dz * dz)
     return dx / d, dy / d, dz / d, d, ra + rb - d, ra, rb
-
-
-@jit
-def drop_coincident(B_bad, P, status, p, a, b):
-    """Coincident centres have no normal: the watchdog stops the cycle; the pair carries
-    nothing meanwhile."""
-    flag(B_bad, status, a, ERR_COINCIDENT, b)
-    P.fn[p] = 0.0
-    P.fs[p, 0] = P.fs[p, 1] = P.fs[p, 2] = 0.0
-    P.un[p] = -1.0
 
 
 @jit(inline="always")
