@@ -75,8 +75,11 @@ def best(fn, repeats=5, number=1):
     return min(times)
 
 
+SCRATCH = tempfile.TemporaryDirectory(prefix="bench_fish_")     # removed at exit
+
+
 def session():
-    return Session(out_dir=tempfile.mkdtemp(prefix="bench_fish_"), echo=False)
+    return Session(out_dir=tempfile.mkdtemp(dir=SCRATCH.name), echo=False)
 
 
 def bench_fishcall():

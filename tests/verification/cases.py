@@ -54,8 +54,14 @@ def hertz_impact(estar, rstar, mstar, v):
 
 # --- running -------------------------------------------------------------------------------
 
+# One scratch folder per process, removed at exit (TemporaryDirectory's finalizer): each
+# session writes its histories in a folder of its own inside it. (A folder per session
+# left in /tmp had piled up to thousands over the suite's runs.)
+SCRATCH = tempfile.TemporaryDirectory(prefix="pfcpy-verify-")
+
+
 def session() -> Session:
-    folder = Path(tempfile.mkdtemp(prefix="pfcpy-verify-"))
+    folder = Path(tempfile.mkdtemp(dir=SCRATCH.name))
     return Session(out_dir=folder, echo=False, stdout=io.StringIO())
 
 
