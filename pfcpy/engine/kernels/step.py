@@ -141,9 +141,13 @@ def kick_rows(B, first, last, dt, gx, gy, gz, nkick, drift, half_skin2, local_on
                 B_bad[i, 0] = ERR_RUNAWAY           # moved more than its radius in a step
                 B_bad[i, 1] = -1
                 status[ST_ERROR] = 1
-            ex, ey, ez = px - B_ref[i, 0], py - B_ref[i, 1], pz - B_ref[i, 2]
-            if ex * ex + ey * ey + ez * ez > half_skin2:
-                status[ST_REBUILD] = 1               # force_rows predicts this: a safety net
+            # finish_rows predicted this drift exactly, except a call's first (one half-kick:
+            # the velocities may have been changed since, and after a re-evaluation of the
+            # forces the prediction assumed two): only that one is checked here
+            if nkick == 1:
+                ex, ey, ez = px - B_ref[i, 0], py - B_ref[i, 1], pz - B_ref[i, 2]
+                if ex * ex + ey * ey + ez * ez > half_skin2:
+                    status[ST_REBUILD] = 1
         elif energy_on:
             ke = 0.5 * m * (B_vel[i, 0] ** 2 + B_vel[i, 1] ** 2 + B_vel[i, 2] ** 2)
             ii = B_inv_inertia[i]
