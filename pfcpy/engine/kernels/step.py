@@ -18,7 +18,7 @@ Local damping, -alpha |F| sign(v) per component, is applied in each half-kick wi
 velocity at hand then (v(t) in the first, v(t+dt/2) in the second).
 Determinism without atomics (as a graph colouring, but fixed by the list, not the
 threads): balls are in cell order, so a pair (a, b > a) has b - a <= span, the list's
-largest reach. Chunks of span consecutive balls then write only to themselves and the
+largest reach. Chunks of at least span consecutive balls then write only to themselves and the
 next chunk; all even chunks run at once, then all odd ones. Every ball receives its
 contributions in one fixed order (chunk, then ball, then row) whatever the thread count,
 so 1 and 2 threads give identical bits. A pair's history is updated in place by the one
@@ -334,10 +334,17 @@ def run_steps(B, P, W, C, D, prm, flg, status, nsteps):
     status[ST_STEPS] = 0
     if nsteps <= 0:
         return 0
-    # pair chunks: no pair reaches more than span balls up, so chunks span long, taken
-    # even ones then odd ones, never write the same ball at once (chunk k writes k, k+1)
+    # pair chunks: no pair reaches more than span balls up, so chunks at least span long,
+    # taken even ones then odd ones, never write the same ball at once (chunk k writes k, k+1).
+    # Their number is a multiple of 4 where there are balls enough, so that each phase's
+    # chunks split evenly between 2 threads (ceil(n / span) chunks left one thread 5 and the
+    # other 4 in a phase at 100k balls); it depends on n and span only, never on the thread
+    # count, because the order in which a ball receives its contributions depends on it.
     span = max(1, P.span[0])
-    nchunk = (n + span - 1) // span
+    nchunk = max(1, n // span)
+    if nchunk >= 4:
+        nchunk -= nchunk % 4
+    length = (n + nchunk - 1) // nchunk
     first = status[ST_FORCES] == 0
     for s in range(nsteps + (1 if first else 0)):
         evaluate_only = first and s == 0
@@ -360,12 +367,12 @@ def run_steps(B, P, W, C, D, prm, flg, status, nsteps):
             for c in prange((nchunk - phase + 1) // 2):
                 k = phase + 2 * c
                 if phase == 0 and not evaluate_only:
-                    kick_rows(B, k * span, min(n, (k + 2) * span), dt, gx, gy, gz, nkick, True, half_skin2,
+                    kick_rows(B, k * length, min(n, (k + 2) * length), dt, gx, gy, gz, nkick, True, half_skin2,
                               local_on, shear_on, gravity_on, energy_on, status)
-                pair_rows(B, P, D, k * span, min(n, (k + 1) * span), dt_inc, beta_n, beta_s, overlap_limit,
+                pair_rows(B, P, D, k * length, min(n, (k + 1) * length), dt_inc, beta_n, beta_s, overlap_limit,
                           shear_on, viscous_on, notension, energy_on, bonds_on, status)
                 if phase == 1:
-                    finish_rows(B, W, C, 0 if k == 1 else k * span, min(n, (k + 2) * span), dt, dt_inc, gx, gy,
+                    finish_rows(B, W, C, 0 if k == 1 else k * length, min(n, (k + 2) * length), dt, dt_inc, gx, gy,
                                 gz, half_skin2, beta_n, beta_s, overlap_limit, shear_on, local_on, viscous_on,
                                 notension, gravity_on, energy_on, walls_on, status)
         if nchunk == 1:                        # no phase-1 chunk to finish chunk 0
