@@ -114,6 +114,9 @@ VARIANTS = {
     # name: what to change in the reference scene
     "reference scene": {},
     "+ energy tracking": {"energy": True},
+    # every other ball's kn 1e-12 larger: the same physics, but the balls differ, so
+    # each pair combines its two balls' kn, ks, friction (Features.mixed)
+    "+ per-ball materials (mixed)": {"mixed": True},
     "no walls": {"walls": False},
     "no friction (no shear, no rotation)": {"fric": 0.0},
     "no viscous damping": {"viscous_normal": 0.0},
@@ -142,6 +145,8 @@ def features(bed, steps=600):
             m.settings.gravity = np.zeros(3)
         if change.get("energy"):
             m.settings.energy = True
+        if change.get("mixed"):
+            m.balls.kn[::2] *= 1.0 + 1e-12
         engine.cycle(m, 100)
         t0 = time.perf_counter()
         engine.cycle(m, steps)

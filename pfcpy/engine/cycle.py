@@ -23,7 +23,7 @@ from pfcpy.engine.kernels.contact import series
 from pfcpy.engine.kernels.layout import (
     EACC_BODY, EACC_BOUNDARY, EACC_DAMPING, EACC_FRICTION, EACC_KINETIC, ERR_COINCIDENT,
     ERR_MODEL, ERR_NAN, ERR_NO_STIFFNESS, ERR_OVERLAP, ERR_RUNAWAY, FLG_ENERGY, FLG_GRAVITY,
-    FLG_BONDS, FLG_LOCAL_DAMP, FLG_NOTENSION, ST_FORCES, FLG_SHEAR, MODEL_HERTZ, FLG_VISCOUS, FLG_WALLS, FLG_WALLS_MOVE, PRM_BETA_N, PRM_BETA_S,
+    FLG_BONDS, FLG_LOCAL_DAMP, FLG_MIXED, FLG_NOTENSION, ST_FORCES, FLG_SHEAR, MODEL_HERTZ, FLG_VISCOUS, FLG_WALLS, FLG_WALLS_MOVE, PRM_BETA_N, PRM_BETA_S,
     PRM_DT, PRM_GX, PRM_GY, PRM_GZ, PRM_HALF_SKIN, PRM_OVERLAP, ST_ERROR, ST_REBUILD)
 from pfcpy.engine.bonds import broken_counts
 from pfcpy.engine.kernels.bonds import bond_energy
@@ -278,6 +278,7 @@ def set_parameters(model, st, feats: Features):
     st.flg[FLG_WALLS_MOVE] = feats.walls_move
     st.flg[FLG_BONDS] = feats.bonds
     st.flg[FLG_NOTENSION] = bool(getattr(s, "viscous_notension", False))
+    st.flg[FLG_MIXED] = feats.mixed
 
 
 def check_stiffness(st):

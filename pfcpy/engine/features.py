@@ -20,6 +20,8 @@ class Features:
     energy: bool         # energy tracking (Settings.energy)
     hertz: bool          # a ball asks for the Hertz-Mindlin model
     bonds: bool = False  # an intact contact or parallel bond: the bond pass
+    mixed: bool = False  # balls differ in kn, ks or friction: each linear ball-ball pair
+                         # combines its two balls' values (else one scene-wide set)
 
     def describe(self) -> str:
         on = [name for name, value in self.__dict__.items() if value]
@@ -47,4 +49,5 @@ def features_of(model) -> Features:
         energy=bool(s.energy),
         hertz=bool(np.any(b.hertz != 0)),
         bonds=bonds,
+        mixed=any(bool(np.any(v != v[0])) for v in (b.kn, b.ks, b.fric)) if b.count else False,
     )

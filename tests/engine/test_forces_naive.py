@@ -100,6 +100,48 @@ def test_many_contacts_across_staged_blocks_match_naive():
     assert len(engine.contacts(m)) > 4 * STAGE
 
 
+def lattice(seed, kn, ks, fric):
+    """512 balls on a jittered cubic lattice whose neighbours overlap (several staged blocks)."""
+    rng = np.random.default_rng(seed)
+    i, j, k = np.meshgrid(range(8), range(8), range(8), indexing="ij")
+    pos = (np.stack([i.ravel(), j.ravel(), k.ravel()], 1) + 0.5) * 1.9e-3
+    pos += rng.uniform(-0.1e-3, 0.1e-3, pos.shape)
+    n = len(pos)
+    return model_with_balls(pos, radius=rng.uniform(0.9e-3, 1.1e-3, n), kn=kn, ks=ks, fric=fric,
+                            vel=rng.uniform(-0.5, 0.5, (n, 3)), spin=rng.uniform(-50, 50, (n, 3)))
+
+
+def test_one_material_forces_match_naive():
+    """Every ball with the same kn, ks and friction: the pair pass takes one scene-wide
+    set instead of combining each pair's two balls (features.Features.mixed off), and the
+    forces are still the naive ones (polydisperse, so the masses still differ per pair)."""
+    m = lattice(12, kn=1.2e4, ks=4e3, fric=0.4)
+    m.settings.viscous_normal = 0.3
+    m.settings.viscous_shear = 0.2
+    assert not engine.features_of(m).mixed
+    check_against_naive(m)
+
+
+def test_one_material_path_gives_the_per_pair_bits():
+    """The same scene with one far-away, contactless ball of another friction (which makes
+    the balls differ, so every pair combines its two balls' values) gives the same bits
+    after 300 steps: series(k, k) and min(mu, mu) per pair are the one-material values."""
+    runs = []
+    for far_fric in (0.4, 0.7):
+        m = lattice(13, kn=1.2e4, ks=4e3, fric=0.4)
+        m.balls.add(id=[10_000], pos=[[1.0, 1.0, 1.0]], radius=1e-3, density=2500.0, kn=1.2e4, ks=4e3,
+                    fric=far_fric)
+        m.settings.viscous_normal = 0.2
+        m.settings.gravity = np.array([0.0, 0.0, -9.81])
+        m.settings.dt_mode = "fixed"
+        m.settings.dt_value = 2e-6
+        assert engine.features_of(m).mixed == (far_fric != 0.4)
+        engine.cycle(m, 300)
+        runs.append((m.balls.pos.copy(), m.balls.force.copy(), m.balls.moment.copy()))
+    for one, mixed in zip(*runs):
+        assert np.array_equal(one, mixed)
+
+
 def test_hertz_pairs_beside_linear_pairs_keep_their_own_law():
     """A linear cluster and a Hertz cluster in one scene: the pair pass stages the linear
     pairs and computes the Hertz ones one at a time in the same loop. Each cluster must

@@ -50,9 +50,11 @@ PRM_DT, PRM_GX, PRM_GY, PRM_GZ, PRM_HALF_SKIN, PRM_OVERLAP, PRM_BETA_N, PRM_BETA
 N_PRM = 8
 # FLG_NOTENSION: the linear dashpot may not pull (total normal force clamped at >= 0,
 # Settings.viscous_notension); off, PFC's default, it may (e = exp(-pi b/sqrt(1-b^2))).
+# FLG_MIXED: the balls differ in kn, ks or friction, so each linear pair combines its two
+# balls' values; off, every ball-ball pair has the same ones (taken from ball 0).
 (FLG_SHEAR, FLG_LOCAL_DAMP, FLG_VISCOUS, FLG_GRAVITY, FLG_ENERGY, FLG_WALLS, FLG_WALLS_MOVE, FLG_BONDS,
- FLG_NOTENSION) = range(9)
-N_FLG = 9
+ FLG_NOTENSION, FLG_MIXED) = range(10)
+N_FLG = 10
 # ST_FORCES: 1 while BallArrays.force/moment hold the forces at the current positions
 # (the first half-kick of velocity Verlet needs them); 0 makes run_steps evaluate them
 # first (a new state, or balls/walls changed by a handler).

@@ -109,8 +109,9 @@ def drop_coincident(B_bad, P, status, p, a, b):
 
 
 @jit
-def gather_block(B, P, S, ip, ia, ib, m):
-    """Stage 2: the inputs of the m staged pairs into the IN_* rows of S."""
+def gather_block(B, P, S, ip, ia, ib, m, mixed):
+    """Stage 2: the inputs of the m staged pairs into the IN_* rows of S (the rows of
+    the balls' kn, ks and friction only when they differ: mixed)."""
     B_fric, B_kn, B_ks, B_mass, B_pos, B_radius, B_spin, B_vel = (
         B.fric, B.kn, B.ks, B.mass, B.pos, B.radius, B.spin, B.vel)
     P_shear = P.shear
@@ -133,22 +134,26 @@ def gather_block(B, P, S, ip, ia, ib, m):
         S[IN_SHX * STAGE + j] = P_shear[p, 0]
         S[IN_SHY * STAGE + j] = P_shear[p, 1]
         S[IN_SHZ * STAGE + j] = P_shear[p, 2]
-        S[IN_KNA * STAGE + j] = B_kn[a]
-        S[IN_KNB * STAGE + j] = B_kn[b]
-        S[IN_KSA * STAGE + j] = B_ks[a]
-        S[IN_KSB * STAGE + j] = B_ks[b]
-        S[IN_MUA * STAGE + j] = B_fric[a]
-        S[IN_MUB * STAGE + j] = B_fric[b]
         S[IN_MA * STAGE + j] = B_mass[a]
         S[IN_MB * STAGE + j] = B_mass[b]
+        if mixed:
+            S[IN_KNA * STAGE + j] = B_kn[a]
+            S[IN_KNB * STAGE + j] = B_kn[b]
+            S[IN_KSA * STAGE + j] = B_ks[a]
+            S[IN_KSB * STAGE + j] = B_ks[b]
+            S[IN_MUA * STAGE + j] = B_fric[a]
+            S[IN_MUB * STAGE + j] = B_fric[b]
 
 
 @jit
-def linear_block(S, m, dt, beta_n, beta_s, overlap_limit, shear_on, viscous_on, notension, energy_on):
+def linear_block(S, m, mixed, kn_one, ks_one, mu_one, dt, beta_n, beta_s, overlap_limit, shear_on, viscous_on,
+                 notension, energy_on):
     """Stage 3: the linear law (kernels.contact.linear_force, the one definition) for
     the m staged pairs, a loop LLVM vectorises: no calls, no exits, every branch of the
     law a select. The stability checks too, as a code per pair (0: none; a coincident
-    pair, d = 0, gives NaN forces that scatter_block never stores)."""
+    pair, d = 0, gives NaN forces that scatter_block never stores). The contact's k_n,
+    k_s and mu: from the two balls' rows (mixed), else the scene's kn_one, ks_one,
+    mu_one, the same numbers series() and min() give for two equal balls."""
     for j in range(m):
         dx, dy, dz = S[IN_DX * STAGE + j], S[IN_DY * STAGE + j], S[IN_DZ * STAGE + j]
         ra, rb = S[IN_RA * STAGE + j], S[IN_RB * STAGE + j]
@@ -162,12 +167,14 @@ def linear_block(S, m, dt, beta_n, beta_s, overlap_limit, shear_on, viscous_on, 
             S[IN_WAX * STAGE + j], S[IN_WAY * STAGE + j], S[IN_WAZ * STAGE + j],
             S[IN_WBX * STAGE + j], S[IN_WBY * STAGE + j], S[IN_WBZ * STAGE + j], la, lb, nx, ny, nz, shear_on)
         ma, mb = S[IN_MA * STAGE + j], S[IN_MB * STAGE + j]
-        kn = series(S[IN_KNA * STAGE + j], S[IN_KNB * STAGE + j])
+        kn, ks, mu = kn_one, ks_one, mu_one
+        if mixed:
+            kn = series(S[IN_KNA * STAGE + j], S[IN_KNB * STAGE + j])
+            ks = series(S[IN_KSA * STAGE + j], S[IN_KSB * STAGE + j])
+            mu = min(S[IN_MUA * STAGE + j], S[IN_MUB * STAGE + j])
         fn, fsx, fsy, fsz, shx, shy, shz, e_fric, e_visc, _ = linear_force(
             nx, ny, nz, un, vx, vy, vz, S[IN_SHX * STAGE + j], S[IN_SHY * STAGE + j], S[IN_SHZ * STAGE + j],
-            kn, series(S[IN_KSA * STAGE + j], S[IN_KSB * STAGE + j]),
-            min(S[IN_MUA * STAGE + j], S[IN_MUB * STAGE + j]), ma * mb / (ma + mb), dt, beta_n, beta_s,
-            shear_on, viscous_on, notension, energy_on)
+            kn, ks, mu, ma * mb / (ma + mb), dt, beta_n, beta_s, shear_on, viscous_on, notension, energy_on)
         err = 0.0                     # as in other_pair: the last check that fails is reported
         if un > overlap_limit * min(ra, rb):
             err = float(ERR_OVERLAP)
@@ -231,11 +238,14 @@ def scatter_block(B, P, S, ip, ia, ib, m, shear_on, energy_on, status):
 
 
 @jit
-def flush_block(B, P, S, ip, ia, ib, m, dt, beta_n, beta_s, overlap_limit, shear_on, viscous_on, notension,
-                energy_on, status):
+def flush_block(B, P, S, ip, ia, ib, m, mixed, dt, beta_n, beta_s, overlap_limit, shear_on, viscous_on,
+                notension, energy_on, status):
     if m > 0:
-        gather_block(B, P, S, ip, ia, ib, m)
-        linear_block(S, m, dt, beta_n, beta_s, overlap_limit, shear_on, viscous_on, notension, energy_on)
+        # one material: ball 0's values, combined as for any two equal balls
+        kn_one, ks_one, mu_one = series(B.kn[0], B.kn[0]), series(B.ks[0], B.ks[0]), B.fric[0]
+        gather_block(B, P, S, ip, ia, ib, m, mixed)
+        linear_block(S, m, mixed, kn_one, ks_one, mu_one, dt, beta_n, beta_s, overlap_limit, shear_on, viscous_on,
+                     notension, energy_on)
         scatter_block(B, P, S, ip, ia, ib, m, shear_on, energy_on, status)
 
 
@@ -370,13 +380,14 @@ def bonded_pair(B, P, D, k, p, a, b, dt, beta_n, beta_s, overlap_limit, shear_on
 
 @jit
 def pair_rows(B, P, D, first, last, dt, beta_n, beta_s, overlap_limit, shear_on, viscous_on, notension,
-              energy_on, bonds_on, status):
+              energy_on, bonds_on, mixed, status):
     """Every candidate pair of the lower balls first..last-1, each computed once: its
     contact law at the present positions and v(t+dt/2), its history and force stored on
     the pair, its load added to both balls' accumulators (B.force, B.moment). Writes
     balls first..last-1 and the balls their pairs reach (kernels.step keeps concurrent
     calls apart). dt: the step of the shear increments and dissipation (0: forces at the
-    present state, nothing advanced)."""
+    present state, nothing advanced). mixed: the balls differ in kn, ks or friction
+    (features.Features.mixed); else ball 0's values serve every linear pair."""
     B_pos, B_radius = B.pos, B.radius
     P_model, P_nbr, P_ptr, P_shear, P_un = P.model, P.nbr, P.ptr, P.shear, P.un
     D_of_pair, D_cb_on, D_pb_on = D.of_pair, D.cb_on, D.pb_on
@@ -415,8 +426,8 @@ def pair_rows(B, P, D, first, last, dt, beta_n, beta_s, overlap_limit, shear_on,
             ib[m] = np.uint64(b)
             m += np.int64(gap < 0.0)
             if m == STAGE:
-                flush_block(B, P, S, ip, ia, ib, m, dt, beta_n, beta_s, overlap_limit, shear_on, viscous_on,
-                            notension, energy_on, status)
+                flush_block(B, P, S, ip, ia, ib, m, mixed, dt, beta_n, beta_s, overlap_limit, shear_on,
+                            viscous_on, notension, energy_on, status)
                 m = 0
-    flush_block(B, P, S, ip, ia, ib, m, dt, beta_n, beta_s, overlap_limit, shear_on, viscous_on, notension,
+    flush_block(B, P, S, ip, ia, ib, m, mixed, dt, beta_n, beta_s, overlap_limit, shear_on, viscous_on, notension,
                 energy_on, status)

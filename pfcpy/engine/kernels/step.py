@@ -32,7 +32,7 @@ from pfcpy.engine.kernels import jit, pjit, prange
 from pfcpy.engine.kernels.contact import closest_on_element, contact_force, has_stiffness, series
 from pfcpy.engine.kernels.pairs import pair_rows
 from pfcpy.engine.kernels.layout import (
-    ELEM_PLANE, FLG_BONDS, FLG_NOTENSION, LAW_UNKNOWN, MODEL_HERTZ, MODEL_LINEAR,
+    ELEM_PLANE, FLG_BONDS, FLG_MIXED, FLG_NOTENSION, LAW_UNKNOWN, MODEL_HERTZ, MODEL_LINEAR,
     EACC_BODY, EACC_BOUNDARY, EACC_DAMPING, EACC_FRICTION, EACC_KINETIC, ERR_COINCIDENT,
     ERR_MODEL, ERR_NAN, ERR_NO_STIFFNESS, ERR_OVERLAP, ERR_RUNAWAY, FLG_ENERGY, FLG_GRAVITY,
     FLG_LOCAL_DAMP, FLG_SHEAR, FLG_VISCOUS, FLG_WALLS, FLG_WALLS_MOVE, PRM_BETA_N, PRM_BETA_S,
@@ -327,6 +327,7 @@ def run_steps(B, P, W, C, D, prm, flg, status, nsteps):
     walls_on = flg[FLG_WALLS] != 0
     walls_move = flg[FLG_WALLS_MOVE] != 0
     bonds_on = flg[FLG_BONDS] != 0
+    mixed = flg[FLG_MIXED] != 0
     nwall = W.center.shape[0]
     nblock = (n + BLOCK - 1) // BLOCK
     status[ST_ERROR] = 0
@@ -370,7 +371,7 @@ def run_steps(B, P, W, C, D, prm, flg, status, nsteps):
                     kick_rows(B, k * length, min(n, (k + 2) * length), dt, gx, gy, gz, nkick, True, half_skin2,
                               local_on, shear_on, gravity_on, energy_on, status)
                 pair_rows(B, P, D, k * length, min(n, (k + 1) * length), dt_inc, beta_n, beta_s, overlap_limit,
-                          shear_on, viscous_on, notension, energy_on, bonds_on, status)
+                          shear_on, viscous_on, notension, energy_on, bonds_on, mixed, status)
                 if phase == 1:
                     finish_rows(B, W, C, 0 if k == 1 else k * length, min(n, (k + 2) * length), dt, dt_inc, gx, gy,
                                 gz, half_skin2, beta_n, beta_s, overlap_limit, shear_on, local_on, viscous_on,
