@@ -72,7 +72,7 @@ def check_against_naive(m):
 @pytest.mark.parametrize("seed", [1, 2, 3])
 def test_ball_ball_forces_match_naive(seed):
     m = random_cluster(seed)
-    force = check_against_naive(m)
+    check_against_naive(m)
     assert len(engine.contacts(m)) > 10         # the configuration really has contacts
 
 
