@@ -84,15 +84,21 @@ def test_viscous_ball_ball_forces_match_naive(seed):
     check_against_naive(m)
 
 
+def jittered_lattice(rng):
+    """512 centres on a cubic lattice of 1.9 mm, jittered by up to 0.1 mm: 1 mm balls there
+    overlap their neighbours, enough contacts for several staged blocks."""
+    i, j, k = np.meshgrid(range(8), range(8), range(8), indexing="ij")
+    pos = (np.stack([i.ravel(), j.ravel(), k.ravel()], 1) + 0.5) * 1.9e-3
+    return pos + rng.uniform(-0.1e-3, 0.1e-3, pos.shape)
+
+
 def test_many_contacts_across_staged_blocks_match_naive():
     """Enough touching pairs that the pair pass fills several of its staged blocks
     (kernels.pairs.STAGE) and flushes them in the middle of a ball's row: every pair must
     still be computed once, with its own inputs, and its force reach both balls."""
     from pfcpy.engine.kernels.pairs import STAGE
     rng = np.random.default_rng(11)
-    i, j, k = np.meshgrid(range(8), range(8), range(8), indexing="ij")
-    pos = (np.stack([i.ravel(), j.ravel(), k.ravel()], 1) + 0.5) * 1.9e-3      # neighbours overlap
-    pos += rng.uniform(-0.1e-3, 0.1e-3, pos.shape)
+    pos = jittered_lattice(rng)
     n = len(pos)
     m = model_with_balls(pos, radius=1e-3, kn=rng.uniform(5e3, 2e4, n), ks=rng.uniform(2e3, 1e4, n),
                          fric=0.4, vel=rng.uniform(-0.5, 0.5, (n, 3)), spin=rng.uniform(-50, 50, (n, 3)))
@@ -101,11 +107,9 @@ def test_many_contacts_across_staged_blocks_match_naive():
 
 
 def lattice(seed, kn, ks, fric):
-    """512 balls on a jittered cubic lattice whose neighbours overlap (several staged blocks)."""
+    """The jittered lattice of one material, polydisperse, moving and spinning."""
     rng = np.random.default_rng(seed)
-    i, j, k = np.meshgrid(range(8), range(8), range(8), indexing="ij")
-    pos = (np.stack([i.ravel(), j.ravel(), k.ravel()], 1) + 0.5) * 1.9e-3
-    pos += rng.uniform(-0.1e-3, 0.1e-3, pos.shape)
+    pos = jittered_lattice(rng)
     n = len(pos)
     return model_with_balls(pos, radius=rng.uniform(0.9e-3, 1.1e-3, n), kn=kn, ks=ks, fric=fric,
                             vel=rng.uniform(-0.5, 0.5, (n, 3)), spin=rng.uniform(-50, 50, (n, 3)))
