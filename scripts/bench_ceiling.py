@@ -188,15 +188,19 @@ def kernel_rate(n, fast, bed_dir):
             shear = np.zeros((len(nbr), 3))
             done += steps(*state, ptr, nbr, shear, state[0].copy(), total - done, lx, ly)
             rebuilds += done < total
-        return rebuilds, len(nbr) / n
+        pos = state[0]                              # the bed it ended with, to compare with pfcpy's
+        d = np.linalg.norm(pos[np.repeat(np.arange(n), np.diff(ptr))] - pos[nbr], axis=1)
+        walls = ((pos[:, 0] < R).sum() + (lx - pos[:, 0] < R).sum() + (pos[:, 1] < R).sum()
+                 + (ly - pos[:, 1] < R).sum() + (pos[:, 2] < R).sum())
+        return rebuilds, len(nbr) / n, (2.0 * (d < 2.0 * R).sum() + walls) / n, float(pos[:, 2].max())
 
     warm, timed = (500, 2000) if n >= 50000 else (1000, 5000)
     run(warm)                                       # compiles, then the untimed steps
     t0 = time.perf_counter()
-    rebuilds, candidates = run(timed)
+    rebuilds, candidates, contacts, zmax = run(timed)
     sec = time.perf_counter() - t0
     return dict(n=n, fast=fast, steps=timed, seconds=sec, rate=n * timed / sec, rebuilds=rebuilds,
-                candidates_per_ball=candidates)
+                candidates_per_ball=candidates, contacts_per_ball=contacts, zmax=zmax)
 
 
 def kernel_subprocess(n, mode, bed_dir):
@@ -222,10 +226,15 @@ def main():
     if not os.path.exists(bed):
         sys.exit(f"no {bed}: run {bt.PEERS}/run_liggghts.sh {args.lg} {args.n} 1 first")
     rates = {"ceiling kernel, exact": [], "ceiling kernel, fastmath": [], "pfcpy": [], "LIGGGHTS": []}
+    ends = {}                       # the bed each code ended with: contacts per ball, highest centre
     for _ in range(args.repeat):
-        rates["ceiling kernel, exact"].append(kernel_subprocess(args.n, "exact", args.lg)["rate"])
-        rates["ceiling kernel, fastmath"].append(kernel_subprocess(args.n, "fast", args.lg)["rate"])
-        rates["pfcpy"].append(bt.run_one_subprocess(args.n, 1, bed)["rate"])
+        for name, mode in (("ceiling kernel, exact", "exact"), ("ceiling kernel, fastmath", "fast")):
+            r = kernel_subprocess(args.n, mode, args.lg)
+            rates[name].append(r["rate"])
+            ends[name] = r
+        r = bt.run_one_subprocess(args.n, 1, bed)
+        rates["pfcpy"].append(r["rate"])
+        ends["pfcpy"] = r
         if not args.no_liggghts:
             rates["LIGGGHTS"].append(bt.liggghts(args.lg, args.n, 1))
     lg = max(rates["LIGGGHTS"]) if rates["LIGGGHTS"] else None
@@ -236,6 +245,8 @@ def main():
         line = f"  {name:26s} {max(r) / 1e6:6.2f}   (runs: " + ", ".join(f"{x / 1e6:.2f}" for x in r) + ")"
         if lg:
             line += f"   {max(r) / lg:.2f} x LIGGGHTS"
+        if name in ends:
+            line += f"   ends with {ends[name]['contacts_per_ball']:.2f} contacts/ball, top {ends[name]['zmax'] * 1e3:.2f} mm"
         print(line, flush=True)
 
 
