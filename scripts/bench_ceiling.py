@@ -19,7 +19,7 @@ velocity Verlet with gravity and rotation, a half Verlet list (skin 0.4 R, as pf
 rebuilt when a ball has moved half the skin, the linear spring-dashpot with its
 no-tension clamp, the shear spring rotated into the contact plane, Coulomb slip.
 
-usage: python scripts/bench_ceiling.py [--lg /tmp/lg] [--n 100000] [--repeat 2] [--no-liggghts]
+usage: python scripts/bench_ceiling.py [--lg /tmp/lg] [--sizes 100000 ...] [--repeat 2] [--no-liggghts]
        python scripts/bench_ceiling.py --kernel N exact|fast     (one run of the kernel, prints JSON)
 Figure: N x timed steps / loop seconds after the untimed steps, as bench_throughput.py.
 """
@@ -209,36 +209,26 @@ def kernel_subprocess(n, mode, bed_dir):
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
-def main():
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--kernel", nargs=2, metavar=("N", "exact|fast"))
-    ap.add_argument("--lg", default="/tmp/lg")
-    ap.add_argument("--n", type=int, default=100000)
-    ap.add_argument("--repeat", type=int, default=2, help="interleaved runs of each code; best counts")
-    ap.add_argument("--no-liggghts", action="store_true")
-    args = ap.parse_args()
-    if args.kernel:
-        print(json.dumps(kernel_rate(int(args.kernel[0]), args.kernel[1] == "fast", args.lg)))
-        return
-    sys.path.insert(0, HERE)
+def compare(n, args):
+    """The four codes on bed_n.txt, interleaved, best of args.repeat each."""
     import bench_throughput as bt
-    bed = f"{args.lg}/bed_{args.n}.txt"
+    bed = f"{args.lg}/bed_{n}.txt"
     if not os.path.exists(bed):
-        sys.exit(f"no {bed}: run {bt.PEERS}/run_liggghts.sh {args.lg} {args.n} 1 first")
+        sys.exit(f"no {bed}: run {bt.PEERS}/run_liggghts.sh {args.lg} {n} 1 first")
     rates = {"ceiling kernel, exact": [], "ceiling kernel, fastmath": [], "pfcpy": [], "LIGGGHTS": []}
     ends = {}                       # the bed each code ended with: contacts per ball, highest centre
     for _ in range(args.repeat):
         for name, mode in (("ceiling kernel, exact", "exact"), ("ceiling kernel, fastmath", "fast")):
-            r = kernel_subprocess(args.n, mode, args.lg)
+            r = kernel_subprocess(n, mode, args.lg)
             rates[name].append(r["rate"])
             ends[name] = r
-        r = bt.run_one_subprocess(args.n, 1, bed)
+        r = bt.run_one_subprocess(n, 1, bed)
         rates["pfcpy"].append(r["rate"])
         ends["pfcpy"] = r
         if not args.no_liggghts:
-            rates["LIGGGHTS"].append(bt.liggghts(args.lg, args.n, 1))
+            rates["LIGGGHTS"].append(bt.liggghts(args.lg, n, 1))
     lg = max(rates["LIGGGHTS"]) if rates["LIGGGHTS"] else None
-    print(f"N={args.n}, 1 core, best of {args.repeat} interleaved runs (M particle-steps/s):")
+    print(f"N={n}, 1 core, best of {args.repeat} interleaved runs (M particle-steps/s):")
     for name, r in rates.items():
         if not r:
             continue
@@ -249,6 +239,22 @@ def main():
             line += f"   ends with {ends[name]['contacts_per_ball']:.2f} contacts/ball, top {ends[name]['zmax'] * 1e3:.2f} mm"
         print(line, flush=True)
 
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--kernel", nargs=2, metavar=("N", "exact|fast"))
+    ap.add_argument("--lg", default="/tmp/lg")
+    ap.add_argument("--sizes", nargs="*", type=int, default=[100000])
+    ap.add_argument("--repeat", type=int, default=2, help="interleaved runs of each code; best counts")
+    ap.add_argument("--no-liggghts", action="store_true")
+    args = ap.parse_args()
+    if args.kernel:
+        print(json.dumps(kernel_rate(int(args.kernel[0]), args.kernel[1] == "fast", args.lg)))
+        return
+    sys.path.insert(0, HERE)
+    for n in args.sizes:
+        compare(n, args)
 
 if __name__ == "__main__":
     main()
