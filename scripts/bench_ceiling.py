@@ -16,7 +16,8 @@ overlaps, the 5 planes hard-coded with a normal force only (the scene's walls al
 the tangential spring), shear histories dropped at each list rebuild instead of carried,
 and no per-step bookkeeping for the cycle's callers. What it keeps is the scene's cost:
 velocity Verlet with gravity and rotation, a half Verlet list (skin 0.4 R, as pfcpy)
-rebuilt when a ball has moved half the skin, the linear spring-dashpot with its
+rebuilt once a ball has moved half the skin (checked after the step; pfcpy predicts the
+next drift so that no step runs on a stale list), the linear spring-dashpot with its
 no-tension clamp, the shear spring rotated into the contact plane, Coulomb slip.
 
 usage: python scripts/bench_ceiling.py [--lg /tmp/lg] [--sizes 100000 ...] [--repeat 2] [--no-liggghts]
