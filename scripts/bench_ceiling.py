@@ -9,7 +9,11 @@ shared/peers/run_liggghts.sh):
     here for this one scene, compiled twice: exactly (as pfcpy's kernels are) and with
     fastmath=True (which pfcpy cannot use: it lets LLVM assume there are no NaNs or
     infinities, and the stability watchdog exists to find them).
-The ceiling kernel does less than pfcpy must, so its rate bounds pfcpy's from above:
+The ceiling kernel does less than pfcpy must: it is not proved the fastest such kernel,
+but it is the fastest written here (a version staged like pfcpy's ball-ball pass, a
+branch-free filter into blocks of 128 pairs, then gather, law and scatter loops over staged
+rows, ran at 5.3-5.6 M/s against this one's 6.7-7.2 at N = 10k, 2026-12-17; not kept), and
+in every sitting it has outrun pfcpy. It takes
 every material value a compile-time constant (one radius, mass, kn, ks, mu; no per-ball
 arrays), no fixity, no stability checks, no energy terms, no stored contact forces or
 overlaps, the 5 planes hard-coded with a normal force only (the scene's walls also have
@@ -241,7 +245,6 @@ def compare(n, args):
         print(line, flush=True)
 
 
-
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--kernel", nargs=2, metavar=("N", "exact|fast"))
@@ -256,6 +259,7 @@ def main():
     sys.path.insert(0, HERE)
     for n in args.sizes:
         compare(n, args)
+
 
 if __name__ == "__main__":
     main()
