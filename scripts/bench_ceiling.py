@@ -177,10 +177,12 @@ def kernel_rate(n, fast, bed_dir):
     """One run of the ceiling kernel from bed_N.txt: JSON-able dict with its rate."""
     import numba
 
+    import bench_throughput as bt
+
     half_list = numba.njit(half_list_py)
     steps = numba.njit(fastmath=fast)(steps_py)
-    data = np.loadtxt(f"{bed_dir}/bed_{n}.txt")
-    lx, ly = [float(v) for v in open(f"{bed_dir}/box_{n}.txt").read().split()][:2]
+    data, box = bt.read_bed(f"{bed_dir}/bed_{n}.txt")
+    lx, ly = box[:2]
     state = [data[:, :3].copy(), data[:, 3:6].copy(), np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((n, 3))]
     cut = 2.0 * R + SKIN
 
@@ -199,7 +201,7 @@ def kernel_rate(n, fast, bed_dir):
                  + (ly - pos[:, 1] < R).sum() + (pos[:, 2] < R).sum())
         return rebuilds, len(nbr) / n, (2.0 * (d < 2.0 * R).sum() + walls) / n, float(pos[:, 2].max())
 
-    warm, timed = (500, 2000) if n >= 50000 else (1000, 5000)
+    warm, timed = bt.bed_phase_steps(n)
     run(warm)                                       # compiles, then the untimed steps
     t0 = time.perf_counter()
     rebuilds, candidates, contacts, zmax = run(timed)

@@ -40,11 +40,20 @@ def rss_kb() -> int:
     return 0
 
 
-def build_scene(bed_file, box_file):
+def read_bed(bed_file):
+    """The settled bed run_liggghts.sh leaves: (x y z vx vy vz per ball, box_N.txt's numbers)."""
     import numpy as np
-    data = np.loadtxt(bed_file)
-    box = [float(v) for v in open(box_file).read().split()]
-    return build_scene_arrays(data, box)
+    box_file = bed_file.replace("bed_", "box_")
+    return np.loadtxt(bed_file), [float(v) for v in open(box_file).read().split()]
+
+
+def bed_phase_steps(n):
+    """(untimed, timed) steps of the bed phase, as shared/peers/README.md runs it."""
+    return (500, 2000) if n >= 50000 else (1000, 5000)
+
+
+def build_scene(bed_file):
+    return build_scene_arrays(*read_bed(bed_file))
 
 
 def build_scene_arrays(data, box):
@@ -92,10 +101,9 @@ def one(n, threads, bed_file):
     start = rss_kb()
     warm_up(engine, threads)
     base = rss_kb()
-    box = bed_file.replace("bed_", "box_")
-    m = build_scene(bed_file, box)
+    m = build_scene(bed_file)
     engine.set_threads(threads)
-    warm, timed = (500, 2000) if n >= 50000 else (1000, 5000)
+    warm, timed = bed_phase_steps(n)
     engine.cycle(m, warm)
     rebuilds0 = m.engine_state.rebuilds
     t0 = time.perf_counter()
@@ -134,7 +142,7 @@ def features(bed, steps=600):
     from pfcpy import engine
     engine.set_threads(1)
     for name, change in VARIANTS.items():
-        m = build_scene(bed, bed.replace("bed_", "box_"))
+        m = build_scene(bed)
         if change.get("walls") is False:
             m.walls.clear()
         if "fric" in change:
