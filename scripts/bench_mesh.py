@@ -12,7 +12,8 @@ bigger than the granular bed, as a machine part is; its triangles then come to a
 balls' size); the plane floor is the same surface. Each variant: one untimed cycle (the
 engine's compile and the first rebuild), then `steps` timed steps; variants interleave
 `repeat` times in one process. Figure: CPU seconds a step (one thread: the
-steadier figure on a shared machine), and mesh / plane.
+steadier figure on a shared machine), and mesh / plane: of the medians, of the best runs,
+and the median of each run's ratio to the plane run beside it.
 """
 from __future__ import annotations
 
@@ -94,7 +95,7 @@ def main():
     ap.add_argument("--n", type=int, default=10000)
     ap.add_argument("--triangles", type=int, default=100000)
     ap.add_argument("--steps", type=int, default=2000)
-    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--span", type=float, nargs="+", default=[4.0])
     a = ap.parse_args()
@@ -119,8 +120,12 @@ def main():
                 print(f"  run {rep + 1} {name:9s} {t * 1e3:8.3f} ms a step   floor force {s.model.walls[1].force[2]:.4g} N")
         base = float(np.median(seconds["plane"]))
         for name, values in seconds.items():
+            # the median of the runs' own ratios (each mesh run beside the plane run just
+            # before it) is the steadiest figure where the machine's speed drifts
+            paired = np.median(np.array(values) / np.array(seconds["plane"]))
             print(f"{name:9s} median {np.median(values) * 1e3:.3f} ms a step, best {min(values) * 1e3:.3f}; "
-                  f"/ plane {np.median(values) / base:.3f} (median), {min(values) / min(seconds['plane']):.3f} (best)")
+                  f"/ plane {np.median(values) / base:.3f} (median), {min(values) / min(seconds['plane']):.3f} (best), "
+                  f"{paired:.3f} (median of the runs' ratios)")
 
 
 if __name__ == "__main__":

@@ -115,10 +115,16 @@ def flatten_walls(model, previous=None):
     its normal (no Newell sum). Each wall gives its elements as arrays, joined once: a
     100,000-triangle mesh costs a `cycle` a few array copies, not a Python loop."""
     walls = list(model.walls.values())
-    known = {}
+    known, meshes = {}, {}
     if previous is not None and previous[0] is not None:
         old_W, old_keys = previous
         known = {old_keys[e]: e for e in np.flatnonzero(old_W.kind == ELEM_FACE)}
+        # each mesh wall's elements (first, count) by wall id: its normals are reused where its
+        # triangles are unchanged (a static mesh of 100,000 triangles: 13 ms a `cycle` less)
+        tri = np.flatnonzero(old_W.kind == ELEM_TRI)
+        if len(tri):
+            _, first, count = np.unique(old_W.wall[tri], return_index=True, return_counts=True)
+            meshes = {old_keys[tri[f]][0]: (tri[f], c) for f, c in zip(first, count)}
     kinds, owner, face, counts, verts, normals, rads, keys = [], [], [], [], [], [], [], []
 
     def element(kind, w_index, f, vs, normal, rad=(0.0, 0.0)):
@@ -149,9 +155,14 @@ def flatten_walls(model, previous=None):
             face.append(np.arange(t, dtype=np.int64))
             counts.append(np.full(t, 3, np.int64))
             verts.append(tris.reshape(-1, 3))
-            normals.append(triangle_normals(tris, wall.id))
+            first, count = meshes.get(wall.id, (0, -1))
+            if count == t and np.array_equal(old_W.verts[old_W.vstart[first]:old_W.vstart[first + t]], verts[-1]):
+                normals.append(old_W.normal[first:first + t])
+                keys.extend(old_keys[first:first + t])      # the same tuples: the same keys
+            else:
+                normals.append(triangle_normals(tris, wall.id))
+                keys.extend(zip(repeat(wall.id, t), range(t)))
             rads.append(np.zeros((t, 2)))
-            keys.extend(zip(repeat(wall.id, t), range(t)))
         elif wall.kind == "infinite":
             normal = np.asarray(wall.normal, dtype=np.float64)
             length = np.linalg.norm(normal)

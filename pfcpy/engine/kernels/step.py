@@ -193,6 +193,9 @@ def finish_rows_kernel(lean: bool):
         W_kind, W_vstart, W_verts, W_normal, W_rad = W.kind, W.vstart, W.verts, W.normal, W.rad
         W_center, W_fric, W_kn, W_ks, W_spin, W_vel, W_wall = W.center, W.fric, W.kn, W.ks, W.spin, W.vel, W.wall
         W_move = W.move
+        most_moved = 0.0
+        for w in range(W_move.shape[0]):
+            most_moved = max(most_moved, W_move[w])
         if LEAN and (own_on or roll_on) and last > first:      # never in a lean scene: say so
             B_bad[first, 0] = ERR_MODEL
             B_bad[first, 1] = -1
@@ -209,9 +212,14 @@ def finish_rows_kernel(lean: bool):
             e_bound_i = 0.0
             if walls_on:
                 # how far the ball has come since the rebuild: a candidate whose gap then
-                # (un = -1 - gap, neighbours.wall_gaps) exceeds it and its wall's motion cannot touch
+                # (un = -1 - gap, neighbours.wall_gaps) exceeds it and its wall's motion cannot
+                # touch. Tested first against the largest wall motion, on C_un alone: most of a
+                # mesh's candidates are skipped without reading their element and wall (a ball
+                # on a 100k-triangle floor has 15 candidates, one or two of them near).
                 came = math.sqrt((xi - B_ref[i, 0]) ** 2 + (yi - B_ref[i, 1]) ** 2 + (zi - B_ref[i, 2]) ** 2)
                 for q in range(C_ptr[i], C_ptr[i + 1]):
+                    if C_un[q] < -1.0 and -1.0 - C_un[q] > came + most_moved:
+                        continue
                     e = C_elem[q]
                     w = W_wall[e]
                     if C_un[q] < -1.0 and -1.0 - C_un[q] > came + W_move[w]:
