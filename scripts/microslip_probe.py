@@ -25,8 +25,12 @@ Micro-slip softens the tangential spring (theta <= 1) and dissipates where the c
 sticks, so at small angles the sphere keeps less tangential speed: e_t at 5 degrees falls
 (0.83 -> 0.75-0.78), away from 0.948, which is the total-form no-slip spring's figure, and
 10-20 degrees move out of 2 % too. Test 6 comes within 0.2 % with Thornton's rule (it slips
-at the first touch, where the no-slip spring lags the dashpot). docs/validation.md's known
-limits have the figures. Usage: python scripts/microslip_probe.py
+at the first touch, where the no-slip spring lags the dashpot). The rigid-plane tables also
+give the exact answer of the micro-slip mechanics (tests/verification/mdr.py, no rule for
+loading or unloading: the method of dimensionality reduction), which is 21.8 % below the
+reference point at 5 degrees, 6.8 % at 10, 5.0 % at 15, 3.6 % at 20 and 1.9 % at 25 (e_t,
+Al oxide): no model of that mechanics can meet those points within 2 %.
+docs/validation.md's known limits have the figures. Usage: python scripts/microslip_probe.py
 """
 from __future__ import annotations
 
@@ -36,6 +40,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "verification"))
 import cases as C  # noqa: E402
+import mdr  # noqa: E402
 from test_chung_ooi import TEST_4, TEST_4_MU, TEST_4_R, TEST_4_V  # noqa: E402
 
 from pfcpy.engine.hertz import damping_for_restitution  # noqa: E402
@@ -214,16 +219,25 @@ RIGID_LAWS = (("incremental no-slip (hertz)", no_slip, False), ("total no-slip (
               ("micro-slip (hertz_md)", micro_slip, False))
 
 
+def exact(angle, bodies):
+    """(e_t, spin) of the elastic test 4 impact by the exact micro-slip mechanics
+    (tests/verification/mdr.py: Cattaneo-Mindlin under any history, Popov & Hess's MDR;
+    its lever is R*, 0.1 % below the sphere's radius on the anvil)."""
+    estar, gstar, rstar, m, inertia = bodies
+    return mdr.oblique_impact(estar, gstar, rstar, m, inertia, TEST_4_V, angle, TEST_4_MU, steps=3000)[:2]
+
+
 def reference_curves() -> None:
     """Which law on which wall gives Chung & Ooi's curves: the sphere on a rigid plane, as
-    their test 4 says, both sphere materials."""
+    their test 4 says, both sphere materials; beside them the exact micro-slip answer."""
     for sphere, curve in CURVES.items():
         bodies = pair_constants(sphere, None)
-        print(f"\n{sphere} sphere on a rigid plane (k_t/k_n = {4 * bodies[1] / bodies[0]:.3f}): e_t / spin")
-        print("| angle | Chung & Ooi | " + " | ".join(name for name, _, _ in RIGID_LAWS) + " |")
-        print("|---" * (2 + len(RIGID_LAWS)) + "|")
+        print(f"\n{sphere} sphere on a rigid plane (k_t/k_n = {4 * bodies[1] / bodies[0]:.3f}): e_t / spin "
+              "(each law's error against Chung & Ooi)")
+        print("| angle | Chung & Ooi | exact micro-slip (MDR) | " + " | ".join(name for name, _, _ in RIGID_LAWS) + " |")
+        print("|---" * (3 + len(RIGID_LAWS)) + "|")
         for angle, (et_ref, spin_ref) in curve.items():
-            got = [impact(angle, law, stick, bodies=bodies) for _, law, stick in RIGID_LAWS]
+            got = [exact(angle, bodies)] + [impact(angle, law, stick, bodies=bodies) for _, law, stick in RIGID_LAWS]
             print(f"| {angle} | {et_ref:.3f} / {spin_ref:.0f} | "
                   + " | ".join(f"{e:.3f} / {w:.0f} ({100 * (e / et_ref - 1):+.1f} %, {100 * (w / spin_ref - 1):+.0f} %)"
                                for e, w in got) + " |")
@@ -233,13 +247,13 @@ def experiment() -> None:
     """Micro-slip against the measurements the reference curves are plotted beside."""
     anvil = pair_constants("al_oxide", "al_alloy_33")
     print("\nKharaz et al. 2001 (Al oxide on an Al alloy anvil) against the anvil impact")
-    print("| angle | measured | incremental no-slip (hertz) | micro-slip (hertz_md) |")
-    print("|---|---|---|---|")
+    print("| angle | measured | exact micro-slip (MDR) | incremental no-slip (hertz) | micro-slip (hertz_md) |")
+    print("|---|---|---|---|---|")
     for angle, et in EXPERIMENT_ET.items():
-        got = [impact(angle, law, False, bodies=anvil)[0] for law in (no_slip, micro_slip)]
+        got = [exact(angle, anvil)[0]] + [impact(angle, law, False, bodies=anvil)[0] for law in (no_slip, micro_slip)]
         print(f"| {angle} | e_t {et:.3f} | " + " | ".join(f"{g:.3f}" for g in got) + " |")
     for angle, spin in EXPERIMENT_SPIN.items():
-        got = [impact(angle, law, False, bodies=anvil)[1] for law in (no_slip, micro_slip)]
+        got = [exact(angle, anvil)[1]] + [impact(angle, law, False, bodies=anvil)[1] for law in (no_slip, micro_slip)]
         print(f"| {angle} | spin {spin:.0f} | " + " | ".join(f"{g:.0f}" for g in got) + " |")
 
 

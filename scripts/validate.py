@@ -17,12 +17,14 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests" / "verification"))
 import cases as C  # noqa: E402
+import mdr  # noqa: E402
 from test_chung_ooi import TEST_4  # noqa: E402
 
 SAFETY = 0.02
 TEST_4_ALL = {5: (0.948, -19.3), **TEST_4}
 rows = []
 md_rows = []      # (quantity, expected, hertz, hertz_md, limit): the two models side by side
+exact_rows = []   # (angle, Chung & Ooi e_t, spin, exact e_t, spin, hertz_md e_t, spin, hertz e_t, spin)
 
 
 def row(quantity, expected, got, limit):
@@ -75,6 +77,17 @@ def run():
             # the lever is R - U_n/2: limit 1 % + d_max/2R (tests/verification/test_chung_ooi.py)
             row(f"test 5 {mat} v_t={vt:g} R w/(mu v_n)", -5.0, -10e-6 * r.spin[0, 1] / 1.5,
                 0.01 + 0.5 * r.d_max / 10e-6)
+    # elastic test 4 on the rigid plane against the exact micro-slip answer (mdr.py)
+    E, nu, rho = C.MATERIALS["al_oxide"]
+    m = 4.0 / 3.0 * math.pi * R ** 3 * rho
+    bodies = (E / (1 - nu * nu), C.shear_modulus(E, nu) / (2 - nu), R, m, 0.4 * m * R * R)
+    for a in sorted(TEST_4_ALL):
+        th = math.radians(a)
+        ex = mdr.oblique_impact(*bodies, V, a, mu, steps=4000)[:2]
+        got = [C.wall_impact("al_oxide", R, V, safety=SAFETY, e=1.0, angle_deg=a, fric=mu, model=mod)
+               for mod in ("hertz_md", "hertz")]
+        exact_rows.append((a, *TEST_4_ALL[a], *ex,
+                           *[x for r in got for x in (r.vel[0, 0] / (V * math.sin(th)), -r.spin[0, 1])]))
     for mat in ("al_alloy", "nylon"):
         for t in (3.0, 4.0, 6.0):
             r = C.wall_impact(mat, 0.1, 0.2, safety=SAFETY, e=0.5, fric=0.4, spin_y=-t * 0.2 / 0.1)
@@ -136,11 +149,43 @@ def md_table() -> str:
                "in total form (`F_t = 8 G* a U_t`, LIGGGHTS' and EDEM's Hertz-Mindlin; scripts/microslip_probe.py "
                "reproduces them within 1-2 %), and micro-slip by its physics gives less tangential rebound at small "
                "angles: there the tangential force comes close to `mu F_n` while the contact sticks, and the "
-               "micro-slip annulus dissipates (Known limits above)." if missed else
+               "micro-slip annulus dissipates (Known limits above). The exact answer of the micro-slip mechanics "
+               "(next table) misses the same points by more." if missed else
                "Test 4 is met at every angle within 2 %.")
     return ("\n\n## Hertz-Mindlin with micro-slip (hertz_md) beside the simplified model\n\n"
             f"Safety factor {SAFETY:g}; test 4 onto a rigid plane (Chung & Ooi's set-up) for both models.\n\n"
-            + "\n".join(lines) + "\n\n" + verdict)
+            + "\n".join(lines) + "\n\n" + verdict + exact_table())
+
+
+def exact_table() -> str:
+    """Test 4 against the exact answer of the micro-slip mechanics (tests/verification/mdr.py)."""
+    def pct(got, ref):
+        return f"{100 * (got / ref - 1):+.1f} %"
+    lines = ["| angle | Chung & Ooi e_t / spin | exact (MDR) e_t / spin | Chung & Ooi against exact | "
+             "hertz_md | against exact | hertz | against exact |", "|---|---|---|---|---|---|---|---|"]
+    for a, c_et, c_sp, x_et, x_sp, m_et, m_sp, h_et, h_sp in exact_rows:
+        c = f"{c_et:.3f} / {c_sp:.0f}" if c_et is not None else f"- / {c_sp:.0f}"
+        cx = (f"{pct(c_et, x_et)}, " if c_et is not None else "-, ") + pct(c_sp, x_sp)
+        lines.append(f"| {a} | {c} | {x_et:.4f} / {x_sp:.1f} | {cx} | {m_et:.4f} / {m_sp:.1f} | "
+                     f"{pct(m_et, x_et)}, {pct(m_sp, x_sp)} | {h_et:.4f} / {h_sp:.1f} | {pct(h_et, x_et)}, {pct(h_sp, x_sp)} |")
+    below = [(c_et / x_et - 1) * 100 for a, c_et, _, x_et, *_ in exact_rows if a < 25 and c_et is not None]
+    # below 30 degrees the contact sticks for part of the impact and the two models differ
+    nearer = all(abs(m_et - x_et) < abs(h_et - x_et) and abs(m_sp - x_sp) < abs(h_sp - x_sp)
+                 for a, _, _, x_et, x_sp, m_et, m_sp, h_et, h_sp in exact_rows if a < 30)
+    apart = max(max(abs(m_et / h_et - 1), abs(m_sp / h_sp - 1)) for a, *_, m_et, m_sp, h_et, h_sp in exact_rows
+                if a >= 30) * 100
+    return ("\n\n## Test 4 against the exact micro-slip answer\n\n"
+            "The same impact, elastic (e = 1: the exact answer has no dashpot), onto the rigid plane: the exact "
+            "answer of Cattaneo-Mindlin contact under any history of normal and tangential motion, by the method "
+            "of dimensionality reduction (Popov & Hess 2015; tests/verification/mdr.py, 1000 springs, 4000 steps a "
+            "contact, converged to 1e-4, and checked against Mindlin's closed form at constant load and against "
+            "gross sliding), beside Chung & Ooi's points (their e = 0.98) and both models at safety "
+            f"{SAFETY:g}. Chung & Ooi's e_t points are {min(below):.1f}-{max(below):.1f} % above the exact answer "
+            "below 25 degrees; no model of micro-slip can meet them there within 2 %. hertz_md is "
+            + ("nearer the exact answer than hertz at every angle below 30 degrees" if nearer else
+               "not nearer the exact answer than hertz at every angle below 30 degrees")
+            + f"; from 30 degrees on, where the contact slides, the two models agree within {apart:.1f} %.\n\n"
+            + "\n".join(lines))
 
 
 def rolling_rows():

@@ -9,7 +9,9 @@ are no-slip DEM results (docs/validation.md, "Mindlin-Deresiewicz micro-slip"): 
 and the model meets them; below 20 degrees the tangential force reaches a large part of
 mu F_n while the contact sticks, micro-slip dissipates, and e_t falls below the no-slip
 points (5 degrees: 0.77 against 0.948), which the test checks as a property of the law,
-not against those points."""
+not against those points. At every angle the model is checked against the exact answer of
+its own contact mechanics instead (Cattaneo-Mindlin under any history, by the method of
+dimensionality reduction: mdr.py), which gives e_t 0.742 at 5 degrees."""
 from __future__ import annotations
 
 import math
@@ -18,6 +20,7 @@ import numpy as np
 import pytest
 
 import cases as C
+import mdr
 from test_chung_ooi import TEST_4, TEST_4_E, TEST_4_MU, TEST_4_R, TEST_4_V
 
 
@@ -87,6 +90,64 @@ def test_4_micro_slip_dissipates_where_the_contact_sticks(angle):
     e_t, spin, _ = oblique_impact_4_md(angle)
     assert e_t < e_t_hertz - 0.05
     assert spin < -r.spin[0, 1]
+
+
+def rigid_plane_bodies(mat="al_oxide", R=TEST_4_R):
+    """(E*, G*, R, m, I) of a solid sphere of `mat` on a rigid plane (Chung & Ooi's test 4)."""
+    E, nu, rho = C.MATERIALS[mat]
+    m = 4.0 / 3.0 * math.pi * R ** 3 * rho
+    return E / (1.0 - nu * nu), C.shear_modulus(E, nu) / (2.0 - nu), R, m, 0.4 * m * R * R
+
+
+def test_the_exact_reference_follows_mindlin_at_constant_load_and_slides_as_a_rigid_body():
+    # The MDR springs (tests/verification/mdr.py) at constant N, moved tangentially, give
+    # Mindlin's curve: the midpoint rule on 1000 springs is exact to O(h^2), 1e-5 here
+    estar, gstar, R, _, _ = rigid_plane_bodies()
+    mu, d = TEST_4_MU, 5e-6
+    a = math.sqrt(R * d)
+    mun = mu * 4.0 / 3.0 * estar * math.sqrt(R) * d ** 1.5
+    full_slip = 3.0 * mun / (16.0 * gstar * a)
+    row = mdr.Springs(estar, gstar, R, mu, 1.05 * a, 1000)
+    u = 0.0
+    for t in np.linspace(0.05, 0.95, 19):
+        target = mdr.mindlin_constant_load(t) * full_slip
+        force = row.force(d, target - u)
+        u = target
+        assert force / mun == pytest.approx(t, abs=1e-4)
+    # gross sliding at 85 deg: the rigid closed form e_t = 1 - mu (1 + e)/tan(theta), e = 1,
+    # spin -5/2 mu (1 + e) V cos(theta) / R (benchmarks.md test 4)
+    th = math.radians(85.0)
+    e_t, spin, e_n = mdr.oblique_impact(*rigid_plane_bodies(), TEST_4_V, 85.0, mu)
+    assert e_t == pytest.approx(1.0 - 2.0 * mu / math.tan(th), rel=1e-4)
+    assert spin == pytest.approx(-2.5 * mu * 2.0 * TEST_4_V * math.cos(th) / TEST_4_R, rel=1e-3)
+    assert e_n == pytest.approx(1.0, abs=1e-6)           # elastic Hertz: no loss
+
+
+@pytest.mark.parametrize("angle", [10, 15, 20, 25, 30, 50])
+def test_4_md_against_the_exact_micro_slip_answer(angle):
+    # Test 4 (elastic, e = 1) against the exact answer of the same contact mechanics (MDR).
+    # Thornton & Yin's incremental rule, which hertz_md steps, is not exact under a varying
+    # normal load: from 10 degrees on its e_t is within 2.2 % and its spin within 3.3 % of the
+    # exact answer (docs/validation.md, "test 4 against the exact micro-slip answer"), 4 %
+    # bounds both with room for the step (safety 0.05). The simplified model (hertz) is 11 %
+    # and 20 % off at 10 degrees.
+    th = math.radians(angle)
+    exact_et, exact_spin, _ = mdr.oblique_impact(*rigid_plane_bodies(), TEST_4_V, angle, TEST_4_MU)
+    r = C.wall_impact("al_oxide", TEST_4_R, TEST_4_V, safety=0.05, e=1.0, angle_deg=angle, fric=TEST_4_MU,
+                      model="hertz_md")
+    assert r.vel[0, 0] / (TEST_4_V * math.sin(th)) == pytest.approx(exact_et, rel=0.04)
+    assert -r.spin[0, 1] == pytest.approx(exact_spin, rel=0.04)
+
+
+def test_4_md_at_5_degrees_is_nearer_the_exact_answer_than_the_no_slip_spring():
+    # At 5 degrees the exact e_t is 0.742 (MDR): hertz_md gives 0.786 (+6 %), the no-slip
+    # spring (hertz) 0.870 (+17 %), and Chung & Ooi's point 0.948 is the no-slip spring's
+    # in total form (+28 %). Asserted: hertz_md at most half the no-slip spring's error.
+    th = math.radians(5.0)
+    exact_et, _, _ = mdr.oblique_impact(*rigid_plane_bodies(), TEST_4_V, 5.0, TEST_4_MU)
+    got = {m: C.wall_impact("al_oxide", TEST_4_R, TEST_4_V, safety=0.05, e=1.0, angle_deg=5.0, fric=TEST_4_MU,
+                            model=m).vel[0, 0] / (TEST_4_V * math.sin(th)) for m in ("hertz", "hertz_md")}
+    assert abs(got["hertz_md"] - exact_et) < 0.5 * abs(got["hertz"] - exact_et)
 
 
 def test_md_is_stable_at_the_critical_step():
