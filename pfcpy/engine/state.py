@@ -417,26 +417,64 @@ def _history(lists):
     return hist, np.any(hist != 0.0, axis=1)
 
 
+# The fields a rebuild carries from a contact to its slot in the new lists: its history
+# (shear, roll) and its state at the last step (fn, un, the total shear force fs, a wall
+# contact's normal and moment): what the contacts' readers (access.contacts) and the next
+# step's laws (un_old and fn_old of hertz and hertz_md) take from the lists. The signed
+# fields change sign where a pair's ends swap order.
+CARRIED_SIGNED = ("shear", "fs", "roll")
+CARRIED_PAIR = ("shear", "fs", "roll", "fn", "un")
+CARRIED_WALL = CARRIED_PAIR + ("nrm", "moment")
+
+
+def _carried(lists, fields):
+    """(indices, {field: rows}) of the contacts with a history or touching now."""
+    _, has = _history(lists)
+    keep = np.flatnonzero(has | (lists.un >= 0.0))
+    rows = {}
+    for name in fields:
+        values = getattr(lists, name)
+        if len(values) == len(lists.un) and not (name == "fs" and values is lists.shear):
+            rows[name] = values[keep]
+    return keep, rows
+
+
+def _put_carried(lists, rows, slot, sign=None) -> None:
+    """The carried rows into their slots of the new lists (slot -1: no candidate now). A
+    contact with a history that does not touch (a bond holding a gap) is marked touching,
+    so that the next step clears it if it has no bond."""
+    ok = slot >= 0
+    at = slot[ok]
+    for name, values in rows.items():
+        target = getattr(lists, name)
+        if len(target) != len(lists.un) or (name == "fs" and target is lists.shear):
+            continue
+        v = values[ok]
+        if sign is not None and name in CARRIED_SIGNED:
+            v = v * sign[ok, None]
+        target[at] = v
+    lists.un[at] = np.maximum(rows["un"][ok], 0.0)
+
+
 def old_pair_histories(st):
-    """(a, b, history) of the pairs with a history (shear force, and rolling moment when
-    the scene has one: _history), in the state's current numbering."""
+    """(a, b, rows) of the pairs a rebuild carries over (_carried: those with a history or
+    touching), in the state's current numbering; rows: {field: values} (CARRIED_PAIR)."""
     P = st.P
     if P is None or len(P.nbr) == 0:
-        return np.zeros(0, np.int32), np.zeros(0, np.int32), np.zeros((0, 3))
-    hist, has = _history(P)
-    keep = np.flatnonzero(has)
+        return np.zeros(0, np.int32), np.zeros(0, np.int32), {"un": np.zeros(0)}
+    keep, rows = _carried(P, CARRIED_PAIR)
     owner = (np.searchsorted(P.ptr, keep, side="right") - 1).astype(np.int32)     # each kept pair's row
-    return owner, P.nbr[keep], hist[keep]
+    return owner, P.nbr[keep], rows
 
 
 def old_wall_histories(st):
+    """As old_pair_histories for the ball-wall contacts: (ball, element, rows)."""
     C = st.C
     if C is None or len(C.elem) == 0:
-        return np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros((0, 3))
+        return np.zeros(0, np.int64), np.zeros(0, np.int64), {"un": np.zeros(0)}
     owner = np.repeat(np.arange(len(C.ptr) - 1), np.diff(C.ptr))
-    hist, has = _history(C)
-    keep = np.flatnonzero(has)
-    return owner[keep], C.elem[keep], hist[keep]
+    keep, rows = _carried(C, CARRIED_WALL)
+    return owner[keep], C.elem[keep], rows
 
 
 def share_roll(st, rolling: bool) -> None:
@@ -463,10 +501,11 @@ def share_shear_force(st, separate: bool) -> None:
 
 def rebuild(st, pair_hist, wall_hist, wall_move_reset=True, own=None) -> None:
     """Sort the balls into cell order (model.balls' own arrays, in place: Balls.permute),
-    rebuild both candidate lists and carry the shear histories and the contacts' own
-    properties over. pair_hist / wall_hist: (a, b, shear) / (i, elem, shear) in the
-    numbering BEFORE this sort (indices of the current B); own: as old_own gives it, in
-    that numbering (None: taken from the lists now)."""
+    rebuild both candidate lists and carry the contacts' histories, state (CARRIED_PAIR,
+    CARRIED_WALL) and own properties over. pair_hist / wall_hist: (a, b, rows) / (i, elem,
+    rows) as old_pair_histories / old_wall_histories give them, in the numbering BEFORE this
+    sort (indices of the current B); own: as old_own gives it, in that numbering (None:
+    taken from the lists now)."""
     if own is None:
         own = old_own(st)
     B = st.B
@@ -506,11 +545,11 @@ def rebuild(st, pair_hist, wall_hist, wall_move_reset=True, own=None) -> None:
                    fs=np.zeros((npair, 3)) if fs_separate else shear, fn=np.zeros(npair),
                    un=np.full(npair, -1.0), span=nb.pair_span(ptr, nbr), own=no_own(),
                    roll=np.zeros((npair, 3)) if rolling else no_roll())
-    a, b, sh = pair_hist
+    a, b, rows = pair_hist
     if len(a):
-        nb.carry_pairs(ptr, nbr, a, b, new_of_old, np.ascontiguousarray(sh[:, :3]), P.shear, P.un)
-        if rolling and sh.shape[1] == 6:         # the rolling moments, carried the same way
-            nb.carry_pairs(ptr, nbr, a, b, new_of_old, np.ascontiguousarray(sh[:, 3:]), P.roll, P.un)
+        slot, sign = np.empty(len(a), np.int64), np.empty(len(a))
+        nb.pair_slots(ptr, nbr, np.ascontiguousarray(a), np.ascontiguousarray(b), new_of_old, slot, sign)
+        _put_carried(P, rows, slot, sign)
     st.P = P
     attach_bonds(st)        # the pairs' contact models, and the bonds onto their pairs
     W = st.W
@@ -521,12 +560,11 @@ def rebuild(st, pair_hist, wall_hist, wall_move_reset=True, own=None) -> None:
         C = WallContacts(ptr=cptr, elem=elem, shear=np.zeros((nq, 3)), fs=np.zeros((nq, 3)),
                          fn=np.zeros(nq), nrm=np.zeros((nq, 3)), un=np.full(nq, -1.0),
                          moment=np.zeros((nq, 3)), own=no_own(), roll=np.zeros((nq, 3)) if rolling else no_roll())
-        i, e, sh = wall_hist
+        i, e, rows = wall_hist
         if len(i):
-            i, e = remap(i, new_of_old), np.ascontiguousarray(e)
-            nb.carry_wall(cptr, elem, i, e, np.ascontiguousarray(sh[:, :3]), C.shear, C.un)
-            if rolling and sh.shape[1] == 6:
-                nb.carry_wall(cptr, elem, i, e, np.ascontiguousarray(sh[:, 3:]), C.roll, C.un)
+            slot = np.empty(len(i), np.int64)
+            nb.wall_slots(cptr, elem, remap(i, new_of_old), np.ascontiguousarray(e, dtype=np.int64), slot)
+            _put_carried(C, rows, slot)
         nb.wall_gaps(B.pos, B.radius, W, cptr, elem, C.un)
         # how far from its centre a wall point can touch a ball: the balls' box corners
         lo_b = B.pos.min(axis=0) - rmax - st.skin

@@ -593,3 +593,59 @@ def test_a_state_saved_with_the_engine_in_its_own_order_restores_bit_for_bit():
     engine.cycle(old, 300)
     for name in ("id", "pos", "vel", "spin"):
         assert np.array_equal(getattr(straight.balls, name), getattr(old.balls, name)), name
+
+
+# --- a rebuild of the lists is invisible -----------------------------------------------
+
+def contact_table(m):
+    """Each touching contact of the model, keyed by (ball id, ball id or -1, wall id):
+    (normal force, shear force, overlap)."""
+    c = engine.contacts(m)
+    ids = m.balls.id
+    return {(int(ids[a]), int(ids[b]) if b >= 0 else -1, int(w)): (fn, tuple(fs), un)
+            for a, b, w, fn, fs, un in zip(c.a, c.b, c.wall, c.fn, c.fs, c.overlap)}
+
+
+def test_a_rebuild_keeps_every_contact_and_its_forces():
+    """The lists rebuilt at the end of a cycle (a `cycle 1` loop meets one about every 20
+    steps in a moving pile): contacts() still lists every touching contact with the forces
+    of the last step. Before: a contact without a shear history (here every ball-wall
+    contact, the floor being frictionless) was dropped, and every normal force read 0."""
+    from pfcpy.engine import state as S
+    m = settled_pile()
+    for wall in m.walls.values():
+        wall.fric = 0.0
+    engine.cycle(m, 20)
+    before = contact_table(m)
+    assert sum(1 for k in before if k[2] >= 0) > 5 and all(v[0] > 0.0 for v in before.values())
+    st = m.engine_state
+    S.rebuild(st, S.old_pair_histories(st), S.old_wall_histories(st))
+    assert contact_table(m) == before
+
+
+def test_a_rebuild_does_not_change_the_next_steps_of_hertz_md():
+    """A hertz_md ball held by friction on a floor under gravity tilted 17 deg (T = 0.31 N,
+    mu N = 0.5 N, spin fixed): cycling on with the lists rebuilt first gives the same
+    bits as without. Before, the step after a rebuild took the whole normal force as its
+    increment dN (the previous step's F_n and overlap were not carried), and micro-slip
+    pushed T to mu N at once."""
+    import io
+    from pfcpy.console.session import Session
+    from pfcpy.engine import state as S
+    deck = ("ball id=1 x=0 y=0 z=0.0099 rad=0.01 model hertz_md\nprop dens=2500 shear=1e8 poiss=0.3 fric=0.5\n"
+            "wall id=1 type infinite origin 0 0 0 normal 0 0 1 fric 0.5\n"
+            "fix xspin yspin zspin range id 1\nset gravity 3 0 -9.81\ndamp local 0.7\ncycle 3000\n")
+
+    def run(rebuild_first):
+        s = Session(echo=False, stdout=io.StringIO())
+        s.run_text(deck, file="hold.dat")
+        if rebuild_first:
+            st = s.model.engine_state
+            S.rebuild(st, S.old_pair_histories(st), S.old_wall_histories(st))
+        s.run_text("cycle 200\n", file="hold.dat")
+        return s.model.balls.pos.copy(), contact_table(s.model)
+
+    (pos_a, table_a), (pos_b, table_b) = run(False), run(True)
+    assert np.array_equal(pos_a, pos_b) and table_a == table_b
+    (fn, fs, _), = table_a.values()
+    assert abs(fs[0]) < 0.9 * 0.5 * fn          # held by friction, below mu N

@@ -263,30 +263,25 @@ def pair_span(ptr, nbr):
 
 
 @jit
-def carry_pairs(ptr, nbr, old_a, old_b, new_of_old, old_shear, shear, un):
-    """Put the old shear histories (old_a, old_b in the old numbering, -1 for a ball that
-    is gone; new_of_old[i] the new index of old ball i) into the new pair list; a pair whose ends swapped order has its
-    force on B become the force on A, so the vector changes sign. Carried pairs are
-    marked touching (un = 0) so the next step clears them if they no longer touch.
-    Returns how many histories found their pair."""
-    found = 0
+def pair_slots(ptr, nbr, old_a, old_b, new_of_old, slot, sign):
+    """Where each old pair (old_a, old_b in the old numbering, -1 for a ball that is gone;
+    new_of_old[i] the new index of old ball i) is in the new pair list: slot[k], -1 when it
+    is no candidate now; sign[k] -1 where its ends swapped order (the force on B becomes the
+    force on A, so the pair's vectors change sign), else 1. state.rebuild carries the
+    contact's state into its slot."""
     for k in range(old_a.shape[0]):
+        slot[k] = -1
+        sign[k] = 1.0
         if old_a[k] < 0 or old_b[k] < 0:
             continue
         a, b = new_of_old[old_a[k]], new_of_old[old_b[k]]
-        s = 1.0
         if b < a:
             a, b = b, a
-            s = -1.0
+            sign[k] = -1.0
         for p in range(ptr[a], ptr[a + 1]):
             if nbr[p] == b:
-                shear[p, 0] = s * old_shear[k, 0]
-                shear[p, 1] = s * old_shear[k, 1]
-                shear[p, 2] = s * old_shear[k, 2]
-                un[p] = 0.0
-                found += 1
+                slot[k] = p
                 break
-    return found
 
 
 @jit
@@ -311,8 +306,8 @@ def wall_gaps(pos, radius, W, ptr, elem, un):
 def touching_wall_stiffness(pos, radius, kn, W, ptr, elem, out):
     """out (w,): per wall, the sum over its candidates that touch now of the contact's
     normal stiffness (the ball's kn in series with the wall's), from the geometry: the
-    K_c of a wall servo (engine.servo). Not from the lists' overlaps: a rebuild leaves a
-    contact without a shear history "not touching" until the next step computes it. A ball
+    K_c of a wall servo (engine.servo), from the balls where they are now (the lists'
+    overlaps are the last step's). A ball
     on an edge of a mesh counts once per triangle it reaches (K_c sets a gain, an estimate)."""
     kind, vstart, verts, normal, rad = W.kind, W.vstart, W.verts, W.normal, W.rad
     out[:] = 0.0
@@ -327,22 +322,17 @@ def touching_wall_stiffness(pos, radius, kn, W, ptr, elem, out):
 
 
 @jit
-def carry_wall(ptr, elem, old_i, old_e, old_shear, shear, un):
-    """As carry_pairs for ball-wall candidates (old_i, old_e in the new numbering)."""
-    found = 0
+def wall_slots(ptr, elem, old_i, old_e, slot):
+    """As pair_slots for ball-wall candidates (old_i, old_e in the new numbering)."""
     for k in range(old_i.shape[0]):
+        slot[k] = -1
         i, e = old_i[k], old_e[k]
         if i < 0 or e < 0:
             continue
         for q in range(ptr[i], ptr[i + 1]):
             if elem[q] == e:
-                shear[q, 0] = old_shear[k, 0]
-                shear[q, 1] = old_shear[k, 1]
-                shear[q, 2] = old_shear[k, 2]
-                un[q] = 0.0
-                found += 1
+                slot[k] = q
                 break
-    return found
 
 
 @jit
