@@ -420,7 +420,7 @@ def _history(lists):
 # The fields a rebuild carries from a contact to its slot in the new lists: its history
 # (shear, roll) and its state at the last step (fn, un, the total shear force fs, a wall
 # contact's normal and moment): what the contacts' readers (access.contacts) and the next
-# step's laws (un_old and fn_old of hertz and hertz_md) take from the lists. The signed
+# step's laws (the Hertz laws' un_old and fn_old) take from the lists. The signed
 # fields change sign where a pair's ends swap order.
 CARRIED_SIGNED = ("shear", "fs", "roll")
 CARRIED_PAIR = ("shear", "fs", "roll", "fn", "un")
