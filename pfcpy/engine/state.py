@@ -593,12 +593,11 @@ def remap(idx, table):
 def lean_scene(st) -> bool:
     """Whether the step kernel's lean variant serves this state: every pair linear
     (no Hertz, rrlinear, own-valued or bonded pair), no Hertz ball (its wall contacts),
-    no wall contact with its own values, no rolling resistance, no mesh triangle (kernels.step.run_steps_kernel).
+    no wall contact with its own values, no rolling resistance (kernels.step.run_steps_kernel).
     Read from the arrays the kernels will see (step_kernel decides when to ask again)."""
     return (st.flg[FLG_BONDS] == 0 and st.C.own.shape[0] == 0 and st.C.roll.shape[0] == 0
             and st.P.roll.shape[0] == 0
-            and not np.any(st.P.model != MODEL_LINEAR) and not np.any(st.B.hertz != 0.0)
-            and not np.any(st.W.kind == ELEM_TRI))
+            and not np.any(st.P.model != MODEL_LINEAR) and not np.any(st.B.hertz != 0.0))
 
 
 def step_kernel(st):

@@ -39,13 +39,12 @@ PACKAGE_ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(_
 def lean_model(model) -> bool:
     """Whether the model's scene will take the step kernel's lean variant
     (state.lean_scene, decided again from the engine's arrays at every pick): no Hertz
-    ball, bond, rolling resistance, mesh wall or contact with its own values."""
+    ball, bond, rolling resistance or contact with its own values."""
     from pfcpy.engine.bonds import has_bonds
     b = model.balls
     st = model.engine_state
     own = st is not None and getattr(st, "P", None) is not None and (len(st.P.own) or len(st.C.own))
-    return not (np.any(b.hertz != 0) or np.any(b.rrfric > 0.0) or has_bonds(model) or own
-                or any(w.kind == "mesh" for w in model.walls.values()))
+    return not (np.any(b.hertz != 0) or np.any(b.rrfric > 0.0) or has_bonds(model) or own)
 
 
 def needs_compiling(parallel: bool = False, lean: bool = True) -> bool:

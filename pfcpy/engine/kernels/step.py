@@ -164,7 +164,7 @@ def kick_rows(B, first, last, mo, nkick, drift, status):
 
 
 def finish_rows_kernel(lean: bool):
-    """finish_rows for a lean scene (linear contacts only, no mesh walls, no rolling or own
+    """finish_rows for a lean scene (linear contacts only, no rolling or own
     values: state.lean_scene) or for any scene; numba prunes `if LEAN` on the closure's
     constant, as in pairs.pair_rows_kernel. The lean variant flags ERR_MODEL where it
     meets anything else."""
@@ -232,21 +232,15 @@ def finish_rows_kernel(lean: bool):
                         ok = sd > 0.0
                         qx, qy, qz = xi - sd * pnx, yi - sd * pny, zi - sd * pnz
                     elif W_kind[e] == ELEM_TRI:          # a mesh triangle, both sides
-                        if LEAN:                         # never in a lean scene: say so
-                            B_bad[i, 0] = ERR_MODEL
-                            B_bad[i, 1] = -2 - e
-                            status[ST_ERROR] = 1
-                            continue
                         qx, qy, qz, interior = closest_on_triangle(W_verts, W_vstart[e], xi, yi, zi)
                         ok = True
                     else:
                         qx, qy, qz, ok = closest_on_element(W_kind, W_vstart, W_verts, W_normal, W_rad, e, xi, yi, zi)
                     dx, dy, dz = qx - xi, qy - yi, qz - zi
                     d2 = dx * dx + dy * dy + dz * dz
-                    if not LEAN:
-                        if W_kind[e] == ELEM_TRI and not interior and d2 < ri * ri:
-                            ok = mesh_edge_counts(W_kind, W_wall, W_verts, W_vstart, C_elem, C_ptr[i], C_ptr[i + 1], q,
-                                                  (qx, qy, qz), (xi, yi, zi), ri)
+                    if W_kind[e] == ELEM_TRI and not interior and d2 < ri * ri:
+                        ok = mesh_edge_counts(W_kind, W_wall, W_verts, W_vstart, C_elem, C_ptr[i], C_ptr[i + 1], q,
+                                              (qx, qy, qz), (xi, yi, zi), ri)
                     if not ok or d2 >= ri * ri:
                         if C_un[q] >= 0.0:           # the contact breaks: its history goes
                             C_shear[q, 0] = C_shear[q, 1] = C_shear[q, 2] = 0.0
@@ -389,7 +383,7 @@ finish_rows_full = finish_rows_kernel(False)
 
 
 def run_steps_kernel(lean: bool, parallel: bool):
-    """run_steps compiled for a lean scene (every contact linear, no bonds, no mesh walls,
+    """run_steps compiled for a lean scene (every contact linear, no bonds,
     no rolling resistance or own values: state.lean_scene; the first run of most decks
     compiles only this variant) or for any scene (pairs.pair_rows_kernel,
     finish_rows_kernel), for several threads (prange) or one (the same loops in order: the
