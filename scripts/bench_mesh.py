@@ -2,7 +2,7 @@
 then the same bed on a floor of 100,000 STL triangles (issue 19: at most 20 % more).
 
 usage: python scripts/bench_mesh.py [--n 10000] [--triangles 100000] [--steps 2000]
-                                    [--repeat 3] [--threads 1] [--span 4]
+                                    [--repeat 5] [--threads 1] [--span 4]
 
 Scene: r = 1 mm balls (rho 2500, kn 2000, ks 571.43, fric 0.5, local damping 0.7) on a
 square lattice 2.05 mm apart, the lowest layer touching the floor, in a box of four
