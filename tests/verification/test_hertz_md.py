@@ -150,6 +150,20 @@ def test_4_md_at_5_degrees_is_nearer_the_exact_answer_than_the_no_slip_spring():
     assert abs(got["hertz_md"] - exact_et) < 0.5 * abs(got["hertz"] - exact_et)
 
 
+def test_a_frictionless_md_contact_carries_no_tangential_force():
+    # mu = 0 (a frictionless wall, as the repose deck's column): the ball slides without
+    # any tangential force, so its tangential velocity and spin stay exactly as they were.
+    # Before, Mindlin's theta^3 = 1 - (T + mu dN)/(mu N) was 0/0 at the first touch: NaN
+    # (the ball has friction, so the scene carries shear; the contact takes the wall's 0)
+    th = math.radians(30.0)
+    vel = (TEST_4_V * math.sin(th), 0.0, -TEST_4_V * math.cos(th))
+    deck = (C.header(0.05) + C.FLOOR.format(fric=0.0)
+            + C.hertz_ball_deck("al_oxide", TEST_4_R, z=TEST_4_R, fric=0.5, vel=vel, model="hertz_md"))
+    r = C.run_impact(deck, C.wall_overlap, C.ball_force, 200000)
+    assert np.all(np.isfinite(r.vel)) and np.all(np.isfinite(r.spin))
+    assert r.vel[0, 0] == vel[0] and not r.spin.any()
+
+
 def test_md_is_stable_at_the_critical_step():
     # safety_fac 1 (the largest PFC allows): about 9 steps per contact; the impact must
     # not gain energy (translation and rotation) however coarse the micro-slip's steps

@@ -142,7 +142,8 @@ def hertz_md_force(n, un, un_old, fn_old, v, sh, hist, c, law):
     root = math.sqrt(rstar * un)
     vn = vx * nx + vy * ny + vz * nz
     fn, e_visc = hertz_normal(un, vn, estar, root, c, law)
-    if fn <= 0.0 or gstar <= 0.0 or not law.shear:
+    # frictionless (mu = 0): no tangential force, and theta's mu N would be a 0 / 0
+    if fn <= 0.0 or gstar <= 0.0 or not law.shear or mu <= 0.0:
         return fn, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, e_visc
     kt0 = 8.0 * gstar * root
     rx, ry, rz = rotate_into_plane(shx, shy, shz, nx, ny, nz)
