@@ -21,8 +21,6 @@ from __future__ import annotations
 import math
 import numpy as np
 
-from pfcpy.engine.kernels.neighbours import touching_wall_stiffness
-
 SERVO_EVERY = 10
 _STEP_FRACTION = 0.25     # of the smallest radius: the most a servoed wall moves in a step
 
@@ -32,21 +30,25 @@ def active_servos(model) -> dict:
     return {i: s for i, s in getattr(model, "servos", {}).items() if s.active and i in model.walls}
 
 
-def contact_stiffnesses(st) -> np.ndarray:
-    """K_c of every wall (w,): the normal stiffnesses of its contacts touching now, each
-    the series of the ball's and the wall's (kernels.neighbours.touching_wall_stiffness),
-    at least that of one contact with the stiffest ball, so that a wall with no contact
-    yet approaches at the speed that would bring one contact to the target in an update,
-    not at the speed cap."""
-    B, W, C = st.B, st.W, st.C
-    k_ball = float(B.kn.max()) if len(B.kn) else 0.0
+def _series(k1, k2):
     with np.errstate(divide="ignore", invalid="ignore"):
-        one = np.where(k_ball + W.kn > 0.0, k_ball * W.kn / (k_ball + W.kn), 0.0)
+        return np.where(k1 + k2 > 0.0, k1 * k2 / (k1 + k2), 0.0)
+
+
+def contact_stiffnesses(st) -> np.ndarray:
+    """K_c of every wall (w,): the normal stiffnesses of its touching contacts (the lists',
+    whose state a rebuild carries over), each the series of the ball's and the wall's; at
+    least that of one contact with the stiffest ball, so that a wall with no contact yet
+    approaches at the speed that would bring one contact to the target in an update, not
+    at the speed cap."""
+    B, W, C = st.B, st.W, st.C
+    one = _series(float(B.kn.max()) if len(B.kn) else 0.0, W.kn)
     if C is None or len(C.elem) == 0:
         return one
-    k = np.zeros(len(W.kn))
-    touching_wall_stiffness(B.pos, B.radius, B.kn, W, C.ptr, C.elem, k)
-    return np.maximum(one, k)
+    touching = np.flatnonzero(C.un >= 0.0)
+    ball = np.searchsorted(C.ptr, touching, side="right") - 1
+    wall = W.wall[C.elem[touching]]
+    return np.maximum(one, np.bincount(wall, weights=_series(B.kn[ball], W.kn[wall]), minlength=len(W.kn)))
 
 
 def power_bound(model, st) -> float:

@@ -420,18 +420,21 @@ def _history(lists):
 # The fields a rebuild carries from a contact to its slot in the new lists: its history
 # (shear, roll) and its state at the last step (fn, un, the total shear force fs, a wall
 # contact's normal and moment): what the contacts' readers (access.contacts) and the next
-# step's laws (the Hertz laws' un_old and fn_old) take from the lists. The signed
-# fields change sign where a pair's ends swap order.
+# step's laws (the Hertz laws' un_old and fn_old) take from the lists; the overlap un
+# goes always (_carried). The signed fields change sign where a pair's ends swap order.
 CARRIED_SIGNED = ("shear", "fs", "roll")
-CARRIED_PAIR = ("shear", "fs", "roll", "fn", "un")
+CARRIED_PAIR = ("shear", "fs", "roll", "fn")
 CARRIED_WALL = CARRIED_PAIR + ("nrm", "moment")
 
 
 def _carried(lists, fields):
-    """(indices, {field: rows}) of the contacts with a history or touching now."""
+    """(indices, {field: rows}) of the contacts with a history or touching now; a contact
+    with a history that does not touch (a bond holding a gap) is carried as touching
+    (un 0), so that the next step clears it if it has no bond. The total shear force goes
+    only where it is an array of its own (share_shear_force; a rebuild keeps the choice)."""
     _, has = _history(lists)
     keep = np.flatnonzero(has | (lists.un >= 0.0))
-    rows = {}
+    rows = {"un": np.maximum(lists.un[keep], 0.0)}
     for name in fields:
         values = getattr(lists, name)
         if len(values) == len(lists.un) and not (name == "fs" and values is lists.shear):
@@ -440,20 +443,18 @@ def _carried(lists, fields):
 
 
 def _put_carried(lists, rows, slot, sign=None) -> None:
-    """The carried rows into their slots of the new lists (slot -1: no candidate now). A
-    contact with a history that does not touch (a bond holding a gap) is marked touching,
-    so that the next step clears it if it has no bond."""
+    """The carried rows into their slots of the new lists (slot -1: no candidate now);
+    a field the new lists keep no rows of (no rolling moments) is left out."""
     ok = slot >= 0
     at = slot[ok]
     for name, values in rows.items():
         target = getattr(lists, name)
-        if len(target) != len(lists.un) or (name == "fs" and target is lists.shear):
+        if len(target) != len(lists.un):
             continue
         v = values[ok]
         if sign is not None and name in CARRIED_SIGNED:
             v = v * sign[ok, None]
         target[at] = v
-    lists.un[at] = np.maximum(rows["un"][ok], 0.0)
 
 
 def old_pair_histories(st):

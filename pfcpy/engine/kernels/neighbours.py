@@ -7,7 +7,7 @@ import math
 import numpy as np
 
 from pfcpy.engine.kernels import jit, pjit, prange
-from pfcpy.engine.kernels.contact import closest_on_element, series
+from pfcpy.engine.kernels.contact import closest_on_element
 from pfcpy.engine.kernels.layout import ELEM_TRI
 
 # Meshes of more triangles than this are binned on the balls' cell grid for the candidate
@@ -300,25 +300,6 @@ def wall_gaps(pos, radius, W, ptr, elem, un):
             qx, qy, qz, ok = closest_on_element(kind, vstart, verts, normal, rad, elem[q], cx, cy, cz)
             gap = math.sqrt((qx - cx) ** 2 + (qy - cy) ** 2 + (qz - cz) ** 2) - radius[i]
             un[q] = -1.0 - gap if ok and gap > 0.0 else -1.0
-
-
-@jit
-def touching_wall_stiffness(pos, radius, kn, W, ptr, elem, out):
-    """out (w,): per wall, the sum over its candidates that touch now of the contact's
-    normal stiffness (the ball's kn in series with the wall's), from the geometry: the
-    K_c of a wall servo (engine.servo), from the balls where they are now (the lists'
-    overlaps are the last step's). A ball
-    on an edge of a mesh counts once per triangle it reaches (K_c sets a gain, an estimate)."""
-    kind, vstart, verts, normal, rad = W.kind, W.vstart, W.verts, W.normal, W.rad
-    out[:] = 0.0
-    for i in range(ptr.shape[0] - 1):
-        cx, cy, cz = pos[i, 0], pos[i, 1], pos[i, 2]
-        for q in range(ptr[i], ptr[i + 1]):
-            e = elem[q]
-            qx, qy, qz, ok = closest_on_element(kind, vstart, verts, normal, rad, e, cx, cy, cz)
-            if ok and (qx - cx) ** 2 + (qy - cy) ** 2 + (qz - cz) ** 2 < radius[i] ** 2:
-                w = W.wall[e]
-                out[w] += series(kn[i], W.kn[w])
 
 
 @jit
