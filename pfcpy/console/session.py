@@ -433,16 +433,22 @@ class Session:
         finally:
             self._running.pop()
             self._end_live_line()
+        self._stop_if_interrupted(node.word, node.loc)
+
+    def _stop_if_interrupted(self, name: str, loc) -> None:
+        """A Ctrl-C that came while command `name` ran to its end (a cycle stops at a step)."""
         if self.interrupted.is_set():
             self.interrupted.clear()
-            raise Interrupted(f"stopped by {self.interrupt_cause} during '{node.word}' at step {self.model.step}"
-                              " (the model is at a consistent step)", node.loc)
+            raise Interrupted(f"stopped by {self.interrupt_cause} during '{name}' at step {self.model.step}"
+                              " (the model is at a consistent step)", loc)
 
-    def _undone_on_failure(self, word: str, loc, action) -> None:
+    def _undone_on_failure(self, word: str, loc, action, name: str | None = None, dialect: str = "") -> None:
         """Run action() as command `word` at `loc`; if it raises, the model is put back as
         it was and the error leaves as a PfcError placed at `loc` where it has no place of
         its own (raised deep down, by the engine), Ctrl-C as Interrupted, anything else as
-        an internal error of `word`."""
+        an internal error of the command (`name`, default `word`; `dialect` follows it in
+        that message)."""
+        name = name or word
         snapshot = self._snapshot(word)
         try:
             action()
@@ -455,10 +461,11 @@ class Session:
         except KeyboardInterrupt:
             self._restore(snapshot)
             self.interrupted.clear()
-            raise Interrupted(f"stopped by {self.interrupt_cause} during '{word}'", loc) from None
+            raise Interrupted(f"stopped by {self.interrupt_cause} during '{name}'", loc) from None
         except Exception as e:
             self._restore(snapshot)
-            raise PfcError(f"internal error in '{word}': {type(e).__name__}: {e}; please report", loc) from e
+            raise PfcError(f"internal error in '{name}'{dialect}: {type(e).__name__}: {e}; please report",
+                           loc) from e
 
     def _execute_modern(self, node) -> None:
         """A PFC 5-7 command (pfcpy.console.modern) or inline FISH line, with the same undo
@@ -469,31 +476,15 @@ class Session:
             handler, word, what = modern.run_inline, "call", "inline FISH"
         else:
             handler, word, what = modern.HANDLERS[node.key], modern.CLASSIC_WORD[node.key], node.words
-        snapshot = self._snapshot(word)
         try:
-            handler(self, node)
-            self._commit(snapshot)
+            self._undone_on_failure(word, node.loc, lambda: handler(self, node), name=what, dialect=" (PFC 5-7)")
         except PfcError as error:
-            self._restore(snapshot)
-            if error.loc is None:
-                error.loc = node.loc
             if "PFC 5-7" not in error.message:
                 error.message += " (in a PFC 5-7 command)"
             raise
-        except KeyboardInterrupt:
-            self._restore(snapshot)
-            self.interrupted.clear()
-            raise Interrupted(f"stopped by {self.interrupt_cause} during '{what}'", node.loc) from None
-        except Exception as e:
-            self._restore(snapshot)
-            raise PfcError(f"internal error in '{what}' (PFC 5-7): {type(e).__name__}: {e}; please report",
-                           node.loc) from e
         finally:
             self._end_live_line()
-        if self.interrupted.is_set():
-            self.interrupted.clear()
-            raise Interrupted(f"stopped by {self.interrupt_cause} during '{what}' at step {self.model.step}"
-                              " (the model is at a consistent step)", node.loc)
+        self._stop_if_interrupted(what, node.loc)
 
     def _fish_required(self, loc, what: str):
         if self.fish is None:
